@@ -13,7 +13,7 @@ from fingertip_sim.model.params import ConfigError, spec, validate
 
 SHAPES = ("hemisphere", "cylinder", "fingerpad")
 TIERS = ("lumped", "bundle", "surface", "seed")
-FRICTION_LAWS = ("coulomb", "rubber")
+FRICTION_LAWS = ("coulomb", "rubber", "adhesive")
 TANGENTIAL_STIFFNESS = ("shear", "bending")
 
 
@@ -70,6 +70,16 @@ class FingertipConfig:
         low=0.0,
         high=1.0e-2,
         low_open=True,
+    )
+    # Adhesive friction (friction.py): limit tau A per node. Seed 002 fits F = 1.06 N^(2/3) and A = 180 N^(2/3) mm^2,
+    # so its sliding friction is a shear strength tau = F / A = 1.06 / 180 N/mm^2 = 5.89 kPa times the contact area.
+    adhesive_shear_static: float = spec(
+        1.06 / 180.0e-6, unit="Pa", description="adhesive friction: static shear strength tau_s, limit tau_s A per "
+        "node before it slides (>= the kinetic one)", low=0.0, high=1.0e9,
+    )
+    adhesive_shear_kinetic: float = spec(
+        1.06 / 180.0e-6, unit="Pa", description="adhesive friction: kinetic shear strength tau_k, tau_k A per "
+        "sliding node (default: seed 002's 1.06 N^(2/3) / 180 N^(2/3) mm^2)", low=0.0, high=1.0e9,
     )
     tangential_stiffness: str = spec(
         "shear",
@@ -166,6 +176,11 @@ class FingertipConfig:
         0.0, unit="", description="fingerpad: kappa in E(psi) = E exp(kappa sin^2 psi) around the section",
         low=-10.0, high=20.0,
     )
+    shear_area_reduction: float = spec(
+        0.0, unit="", description="bundle tier: a node's contact area shrinks by this times its column's squared "
+        "shear strain, a (1 - beta (u / l0)^2), u its tangential displacement (shear-induced area reduction; "
+        "0: none)", low=0.0, high=1.0e3,
+    )
     roll_compliance: float = spec(
         0.0, unit="rad/(N m)", description="fingerpad: torsional compliance, roll per moment about the finger axis",
         low=0.0, high=1.0e6,
@@ -175,6 +190,9 @@ class FingertipConfig:
         """Cross-field rules that a single range cannot express."""
         if self.mu_kinetic > self.mu_static:
             raise ConfigError(f"mu_kinetic = {self.mu_kinetic} must be <= mu_static = {self.mu_static}")
+        if self.adhesive_shear_kinetic > self.adhesive_shear_static:
+            raise ConfigError(f"adhesive_shear_kinetic = {self.adhesive_shear_kinetic} Pa must be <= "
+                              f"adhesive_shear_static = {self.adhesive_shear_static} Pa")
         if self.node_spacing > self.radius:
             raise ConfigError(f"node_spacing = {self.node_spacing} m must be <= radius = {self.radius} m")
 

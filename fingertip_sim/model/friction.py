@@ -14,6 +14,13 @@ Laws (``config.friction_law``):
   K N^(2/3) at any pressure profile; without it they are the seed's formula verbatim. Below the limit
   the contact is elastic (seed 002's elastic slip): tau = tau_crit gamma / gamma_crit, i.e. a contact
   compliance gamma_crit / f_lim in series with the cantilever. The viscous part applies to this law too.
+- ``adhesive``: adhesion-controlled friction F_t = tau A (Mergel et al. 2019, cited by seed 001): a node's
+  limit is a shear strength times its area, static tau_s A, kinetic tau_k A (tau_s >= tau_k), whatever its
+  normal force, so a contact's sliding friction is tau_k times its area and its CoF falls wherever the
+  area grows more slowly than the load (a stiffer finger orientation: a smaller area at the same load).
+  The default tau = 1.06 / 180 N/mm^2 = 5.89 kPa is seed 002's F = 1.06 N^(2/3) over its A = 180 N^(2/3)
+  mm^2 (F = S C N^(2/3), S the shear strength, C N^(2/3) the area). Sticking is rigid, as for Coulomb;
+  the viscous part applies too.
 
 Everything the kernels need is in one float64 array (``FrictionParams.as_array``) so the functions
 here are numba-callable from any tier's kernel and also callable from Python. Numba compiles them
@@ -41,10 +48,12 @@ from fingertip_sim.model.state import FloatArray
 
 COULOMB = 0
 RUBBER = 1
-LAW_IDS = {"coulomb": COULOMB, "rubber": RUBBER}
+ADHESIVE = 2
+LAW_IDS = {"coulomb": COULOMB, "rubber": RUBBER, "adhesive": ADHESIVE}
 
 # Indices into the parameter array handed to kernels.
-P_LAW, P_MU_S, P_MU_K, P_VISCOUS, P_RUBBER_K, P_GAMMA, P_NORMALIZE = range(7)
+P_LAW, P_MU_S, P_MU_K, P_VISCOUS, P_RUBBER_K, P_GAMMA, P_NORMALIZE, P_TAU_S, P_TAU_K = range(9)
+N_PARAMS = 9  # length of ``FrictionParams.as_array()``: callers append their own slots after it
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,6 +67,8 @@ class FrictionParams:
     rubber_k: float  # [N^(1/3)]
     elastic_slip: float  # gamma_crit [m]
     normalize: bool
+    tau_static: float = 0.0  # [Pa] adhesive
+    tau_kinetic: float = 0.0  # [Pa] adhesive
 
     @classmethod
     def from_config(cls, config: FingertipConfig) -> FrictionParams:
@@ -69,6 +80,8 @@ class FrictionParams:
             rubber_k=config.rubber_k,
             elastic_slip=config.elastic_slip,
             normalize=config.rubber_normalize,
+            tau_static=config.adhesive_shear_static,
+            tau_kinetic=config.adhesive_shear_kinetic,
         )
 
     def as_array(self) -> FloatArray:
@@ -81,26 +94,38 @@ class FrictionParams:
                 self.rubber_k,
                 self.elastic_slip,
                 1.0 if self.normalize else 0.0,
+                self.tau_static,
+                self.tau_kinetic,
             ]
         )
 
-    def sliding_force(self, normal_force: float) -> float:
-        """Total kinetic friction of a contact carrying ``normal_force`` (viscous part excluded) [N].
+    def sliding_force(self, normal_force: float, area: float | None = None) -> float:
+        """Total kinetic friction [N] of a contact carrying ``normal_force`` over ``area`` [m^2], viscous part excluded.
 
         Exact for the bundle with ``rubber_normalize``; the seed's unnormalised rubber law gives less for
-        a non-uniform pressure (module docstring).
+        a non-uniform pressure (module docstring). The adhesive law needs the contact area.
         """
         n = max(normal_force, 0.0)
         if self.law == RUBBER:
             return float(self.rubber_k * n ** (2.0 / 3.0))
+        if self.law == ADHESIVE:
+            return float(self.tau_kinetic * _area(area)) if n > 0.0 else 0.0
         return float(self.mu_kinetic * n)
 
-    def static_force(self, normal_force: float) -> float:
+    def static_force(self, normal_force: float, area: float | None = None) -> float:
         """Total friction at which the whole contact would slip with every node at its static limit [N]."""
         n = max(normal_force, 0.0)
         if self.law == RUBBER:
             return float(self.rubber_k * n ** (2.0 / 3.0))
+        if self.law == ADHESIVE:
+            return float(self.tau_static * _area(area)) if n > 0.0 else 0.0
         return float(self.mu_static * n)
+
+
+def _area(area: float | None) -> float:
+    if area is None or not area >= 0.0:
+        raise ValueError(f"area = {area!r}: the adhesive law's total friction needs the contact area (>= 0 m^2)")
+    return area
 
 
 @njit(cache=True, nogil=True)
@@ -132,6 +157,14 @@ def friction_limits(
         for i in range(n):
             out_static[i] *= scale
             out_kinetic[i] = out_static[i]
+    elif params[P_LAW] == ADHESIVE:
+        tau_s = params[P_TAU_S]
+        tau_k = params[P_TAU_K]
+        for i in range(n):
+            # a node carries its shear strength only while it is pressed onto the plate
+            a = area[i] if fn[i] > 0.0 else 0.0
+            out_static[i] = tau_s * a
+            out_kinetic[i] = tau_k * a
     else:
         mu_s = params[P_MU_S]
         mu_k = params[P_MU_K]

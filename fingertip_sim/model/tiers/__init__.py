@@ -28,6 +28,7 @@ __all__ = [
     "BatchSolver",
     "ContactState",
     "Solver",
+    "check_support",
     "classify_phase",
     "make_solver",
     "moment_origin",
@@ -65,8 +66,48 @@ def register(name: str) -> Callable[[SolverFactory], SolverFactory]:
     return deco
 
 
+# What only some tiers implement: a tier not listed for a feature refuses it (``check_support``) instead of
+# running it with the parts it knows and silently ignoring the rest.
+FINGERPAD_TIERS = ("bundle",)  # theta live, the tissue law, bulk compliance and torsional roll (_FingerpadPath)
+SHEAR_AREA_TIERS = ("bundle",)  # shear_area_reduction (bundle._sums)
+TISSUE_TIERS = ("bundle",)  # tissue_exponent: the densifying column law f = k_n c / (1 - c/l0)^q (bundle kernel)
+FRICTION_LAW_TIERS = {"adhesive": ("bundle", "surface", "seed")}  # lumped has closed forms for coulomb, rubber only
+
+
+def check_support(config: FingertipConfig) -> None:
+    """ConfigError when ``config.tier`` does not implement a feature ``config`` asks for, naming the tier that does."""
+    tier = config.tier
+    if config.shape == "fingerpad" and tier not in FINGERPAD_TIERS:
+        raise ConfigError(
+            f"tier = {tier!r} does not implement shape = 'fingerpad' (orientation theta, tissue law, bulk "
+            f"compliance, torsional roll): use tier = {' or '.join(repr(t) for t in FINGERPAD_TIERS)}"
+        )
+    if config.tissue_exponent != 0.0 and tier not in TISSUE_TIERS:
+        raise ConfigError(
+            f"tier = {tier!r} does not implement the tissue law: tissue_exponent = {config.tissue_exponent!r} must "
+            f"be 0 for this tier; use tier = {' or '.join(repr(t) for t in TISSUE_TIERS)}"
+        )
+    if config.bulk_stiffness != 0.0 and config.shape != "fingerpad":
+        raise ConfigError(
+            f"bulk_stiffness = {config.bulk_stiffness!r}: the bulk compliance in series is implemented for "
+            f"shape = 'fingerpad' only (tier = 'bundle'); it must be 0 for shape = {config.shape!r}"
+        )
+    if config.shear_area_reduction != 0.0 and tier not in SHEAR_AREA_TIERS:
+        raise ConfigError(
+            f"tier = {tier!r} does not implement shear_area_reduction = {config.shear_area_reduction!r} "
+            f"(must be 0 for this tier): use tier = {' or '.join(repr(t) for t in SHEAR_AREA_TIERS)}"
+        )
+    tiers = FRICTION_LAW_TIERS.get(config.friction_law)
+    if tiers is not None and tier not in tiers:
+        raise ConfigError(
+            f"tier = {tier!r} does not implement friction_law = {config.friction_law!r}: use tier = "
+            f"{' or '.join(repr(t) for t in tiers)}"
+        )
+
+
 def make_solver(config: FingertipConfig, bundle: Bundle) -> Solver:
-    """The solver of ``config.tier`` for ``bundle``."""
+    """The solver of ``config.tier`` for ``bundle`` (``check_support`` first)."""
+    check_support(config)
     name = config.tier
     if name not in REGISTRY:
         if name not in TIERS:

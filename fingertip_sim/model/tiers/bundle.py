@@ -15,6 +15,13 @@ the cantilever's shear stiffness follows the tissue law's secant, k_t (1 - c/l0)
 column is as much stiffer in shear as in compression (a node then slips after mu (E/G) c of travel, as
 for the linear column); its spring energy is then taken at the step's stiffness.
 
+Friction: the Coulomb limits are computed in the return-mapping pass; the rubber and adhesive ones
+(``friction.friction_limits``: K sigma^(2/3)-weighted, or tau A per node) in a pass before it. Adhesive
+friction sticks rigidly, like Coulomb. Shear-induced area reduction (``shear_area_reduction`` beta): the
+reported contact area is sum a_i max(0, 1 - beta (|u_i| / l0_i)^2), u_i the column's tangential
+displacement, so for equal columns it falls as A0 - alpha F_t^2 (Sahli et al. 2018, cited by seed 001);
+it changes no force (the friction limits keep the nodes' own areas) and not the stick ratio.
+
 State lives only for the contacting nodes, in the bundle's gap order: the contact set at depth d is a
 prefix of that order, so nodes enter and leave at its end. A node entering contact starts stuck at
 its current position (zero tangential force); a node leaving forgets its anchor. Off the plate the
@@ -52,6 +59,9 @@ from fingertip_sim.model.bundle import Bundle, build_bundle
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingerpad import effective_theta, lowest_point, section_angle
 from fingertip_sim.model.friction import (
+    ADHESIVE,
+    COULOMB,
+    N_PARAMS,
     P_GAMMA,
     P_LAW,
     P_MU_K,
@@ -94,7 +104,7 @@ R_L0 = 19  # natural length, for the tissue law f = k_n c / (1 - c / l0)^q (tiss
 R_IKT = 20  # this step's 1 / k_t of each cantilever when the shear column densifies with the tissue
 N_ROWS = 21
 # Slots after the friction parameters in the kernel's parameter array.
-C_NSTATE, C_BASE, C_SENSOR, C_Q, C_DT, C_WRITE, C_SHEAR = 7, 8, 9, 10, 11, 12, 13
+C_NSTATE, C_BASE, C_SENSOR, C_Q, C_DT, C_WRITE, C_SHEAR, C_SHRINK = range(N_PARAMS, N_PARAMS + 8)
 PHASES = tuple(Phase)
 THETA_RESOLUTION = math.radians(0.05)  # fingerpad: orientations closer than this share one bundle [rad]
 _BUNDLE_CACHE = 48  # fingerpad: bundles kept per solver (LRU)
@@ -136,7 +146,9 @@ def _bundle_step(
         ay[i] = y[i] + sy
         stuck[i] = True
     viscous = params[P_VISCOUS] / dt
-    rubber = params[P_LAW] == RUBBER
+    law = params[P_LAW]
+    rubber = law == RUBBER
+    tabled = law == RUBBER or law == ADHESIVE  # limits from friction_limits (they need the contact's totals)
     gamma = params[P_GAMMA]
     mu_s = params[P_MU_S]
     mu_k = params[P_MU_K]
@@ -144,12 +156,12 @@ def _bundle_step(
     l0 = buf[R_L0]
     densify = q != 0.0 and params[C_SHEAR] != 0.0
     ikt = buf[R_IKT]
-    if rubber:  # the rubber limits need the contact's totals first
+    if tabled:  # the rubber limits need the contact's totals first; the adhesive ones the node areas
         for i in range(k):
             fn[i] = kn[i] * (depth - gap[i]) if q == 0.0 else column_force(depth - gap[i], kn[i], l0[i], q)
         friction_limits(params, fn[:k], area[:k], ls[:k], lk[:k])
     # pass 1: the return mapping of every node
-    if not rubber and q == 0.0 and viscous == 0.0:
+    if law == COULOMB and q == 0.0 and viscous == 0.0:
         # The default law (linear Coulomb, no viscous part) on its own: about 20 % faster than the
         # general loop below, whose formulas give the same numbers with damping = 0.
         for i in range(k):
@@ -173,7 +185,7 @@ def _bundle_step(
         for i in range(k):
             rx = x[i] + sx
             ry = y[i] + sy
-            if not rubber:  # coulomb, fused into this pass (same formulas as friction.friction_limits)
+            if not tabled:  # coulomb, fused into this pass (same formulas as friction.friction_limits)
                 fn[i] = kn[i] * (depth - gap[i]) if q == 0.0 else column_force(depth - gap[i], kn[i], l0[i], q)
             f_n = fn[i]
             # the shear column stiffens with the tissue's secant, f_n / (k_n c) = (1 - c / l0)^-q
@@ -181,10 +193,10 @@ def _bundle_step(
             if densify:
                 k_col *= f_n / (kn[i] * (depth - gap[i]))
                 ikt[i] = 1.0 / k_col
-            if rubber:
+            if tabled:
                 lim_s = ls[i]
                 lim_k = lk[i]
-                keff = series_stiffness(k_col, lim_s, gamma)
+                keff = series_stiffness(k_col, lim_s, gamma) if rubber else k_col  # adhesive: rigid stick
             else:
                 lim_s = mu_s * f_n
                 lim_k = mu_k * f_n
@@ -204,7 +216,7 @@ def _bundle_step(
             fxr[i] = keff * ox * scale
             fyr[i] = keff * oy * scale
     # pass 2: outputs and sums
-    _sums(k, sx, sy, depth, origin_z, rubber, gamma, buf, stuck, row, write_nodes, q, densify)
+    _sums(k, sx, sy, depth, origin_z, rubber, gamma, buf, stuck, row, write_nodes, q, densify, params[C_SHRINK])
 
 
 @njit(cache=True, nogil=True, fastmath={"reassoc"})
@@ -222,8 +234,13 @@ def _sums(
     write_nodes: bool,
     q: float,
     densify: bool,
+    shrink: float,
 ) -> None:
-    """Per-node outputs and the contact's totals from the forces of pass 1 (reassociated: vectorised sums)."""
+    """Per-node outputs and the contact's totals from the forces of pass 1 (reassociated: vectorised sums).
+
+    The reported contact area is the shear-reduced one, sum a_i max(0, 1 - shrink (|u_i| / l0_i)^2); the
+    stick ratio stays the share of the nodes' own areas that stick.
+    """
     x = buf[R_X]
     y = buf[R_Y]
     gap = buf[R_GAP]
@@ -245,8 +262,9 @@ def _sums(
             py[i] = y[i] + sy + uy
             uxr[i] = ux
             uyr[i] = uy
+    l0 = buf[R_L0]
     f_x = f_y = f_z = m_x = m_y = m_z = 0.0
-    stick_area = contact_area = energy = slip_energy = 0.0
+    stick_area = contact_area = sheared_area = energy = slip_energy = 0.0
     n_stick = 0
     for i in range(k):
         f_n = fn[i]
@@ -259,6 +277,8 @@ def _sums(
         w_n = f_n * c_n if q == 0.0 else 2.0 * column_energy(c_n, buf[R_KN, i], buf[R_L0, i], q)
         energy += w_n + fx * ux + fy * uy
         contact_area += area[i]
+        strain2 = (ux * ux + uy * uy) / (l0[i] * l0[i])
+        sheared_area += area[i] * max(0.0, 1.0 - shrink * strain2)
         st = stuck[i]
         stick_area += area[i] if st else 0.0
         n_stick += 1 if st else 0
@@ -280,7 +300,7 @@ def _sums(
     row[B_MOMENT + 1] = -(origin_z * f_x + m_y)
     row[B_MOMENT + 2] = m_z
     row[B_STICK] = stick_area / contact_area
-    row[B_AREA] = contact_area
+    row[B_AREA] = sheared_area if shrink != 0.0 else contact_area
     if n_stick == k:
         row[B_PHASE] = 1.0  # Phase.STICK
     elif n_stick == 0:
@@ -337,7 +357,7 @@ class BundleSolver:
             [
                 FrictionParams.from_config(config).as_array(),
                 [0.0, bundle.shape.base_height, config.sensor_height, config.tissue_exponent, 0.0, 0.0,
-                 1.0 if config.tissue_shear == "densifying" else 0.0],
+                 1.0 if config.tissue_shear == "densifying" else 0.0, config.shear_area_reduction],
             ]
         )
         self._stage1 = np.zeros((1, 6))

@@ -1,0 +1,42 @@
+"""Tiers refuse what they do not implement (fingerpad, tissue law, adhesive friction, shear area), naming who does."""
+
+from __future__ import annotations
+
+import pytest
+
+from fingertip_sim.model.config import FingertipConfig
+from fingertip_sim.model.fingertip import Fingertip
+from fingertip_sim.model.params import ConfigError
+from fingertip_sim.model.tiers import check_support
+
+
+@pytest.mark.parametrize("tier", ["lumped", "surface", "seed"])
+def test_fingerpad_only_on_the_bundle_tier(tier: str) -> None:
+    config = FingertipConfig(shape="fingerpad", tier=tier, node_spacing=1.0e-3)
+    with pytest.raises(ConfigError, match=rf"tier = '{tier}' does not implement shape = 'fingerpad'.*'bundle'"):
+        Fingertip(config)
+
+
+def test_bundle_runs_the_fingerpad() -> None:
+    check_support(FingertipConfig(shape="fingerpad", tier="bundle"))
+    Fingertip(FingertipConfig(shape="fingerpad", tier="bundle", node_spacing=1.0e-3))
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"tier": "surface", "tissue_exponent": 2.0}, r"tier = 'surface' does not implement the tissue law"),
+        ({"tier": "seed", "tissue_exponent": 2.0}, r"tier = 'seed' does not implement the tissue law"),
+        ({"tier": "surface", "shear_area_reduction": 0.1}, r"tier = 'surface' does not implement shear_area"),
+        ({"tier": "lumped", "friction_law": "adhesive"}, r"tier = 'lumped' does not implement friction_law"),
+        ({"tier": "bundle", "bulk_stiffness": 2.0}, r"bulk_stiffness = 2.0.*shape = 'hemisphere'"),
+    ],
+)
+def test_unsupported_features_are_refused(change: dict[str, object], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        check_support(FingertipConfig(**change))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("tier", ["bundle", "surface", "seed"])
+def test_adhesive_friction_is_accepted_where_implemented(tier: str) -> None:
+    check_support(FingertipConfig(tier=tier, friction_law="adhesive"))
