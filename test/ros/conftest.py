@@ -121,9 +121,12 @@ class NodeProcess:
         log_dir: Path,
         name: str = "fingertip_node",
         preexec_fn: Callable[[], None] | None = None,
+        params_file: Path | None = None,
     ) -> None:
         self.name = name
         args = [node_executable(), "--ros-args", "-r", f"__node:={name}"]
+        if params_file is not None:  # keyed by node name: the file's `fingertip_node:` needs name fingertip_node
+            args += ["--params-file", str(params_file)]
         for k, v in params.items():
             args += ["-p", f"{k}:={v}"]
         self.log_path = log_dir / f"{name}.log"
@@ -189,9 +192,7 @@ def start_module_node() -> Iterator[Callable[..., NodeProcess]]:
     """Like ``start_node``, for module-scoped fixtures (``start_module_node(params, log_dir, name=...)``)."""
     started: list[NodeProcess] = []
 
-    def start(
-        params: dict[str, object], log_dir: Path, name: str = "fingertip_extra", **kwargs: Any
-    ) -> NodeProcess:
+    def start(params: dict[str, object], log_dir: Path, name: str = "fingertip_extra", **kwargs: Any) -> NodeProcess:
         proc = NodeProcess(params, log_dir, name=name, **kwargs)
         started.append(proc)
         return proc
@@ -206,8 +207,10 @@ def start_node(tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
     """Start extra node processes (``start_node(params, tmp_path, name=...)``); all are stopped afterwards."""
     started: list[NodeProcess] = []
 
-    def start(params: dict[str, object], log_dir: Path | None = None, name: str = "fingertip_extra") -> NodeProcess:
-        proc = NodeProcess(params, log_dir or tmp_path, name=name)
+    def start(
+        params: dict[str, object], log_dir: Path | None = None, name: str = "fingertip_extra", **kwargs: Any
+    ) -> NodeProcess:
+        proc = NodeProcess(params, log_dir or tmp_path, name=name, **kwargs)
         started.append(proc)
         return proc
 
