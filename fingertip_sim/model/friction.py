@@ -14,13 +14,17 @@ Laws (``config.friction_law``):
   K N^(2/3) at any pressure profile; without it they are the seed's formula verbatim. Below the limit
   the contact is elastic (seed 002's elastic slip): tau = tau_crit gamma / gamma_crit, i.e. a contact
   compliance gamma_crit / f_lim in series with the cantilever. The viscous part applies to this law too.
-- ``adhesive``: adhesion-controlled friction F_t = tau A (Mergel et al. 2019, cited by seed 001): a node's
-  limit is a shear strength times its area, static tau_s A, kinetic tau_k A (tau_s >= tau_k), whatever its
-  normal force, so a contact's sliding friction is tau_k times its area and its CoF falls wherever the
-  area grows more slowly than the load (a stiffer finger orientation: a smaller area at the same load).
-  The default tau = 1.06 / 180 N/mm^2 = 5.89 kPa is seed 002's F = 1.06 N^(2/3) over its A = 180 N^(2/3)
-  mm^2 (F = S C N^(2/3), S the shear strength, C N^(2/3) the area). Sticking is rigid, as for Coulomb;
-  the viscous part applies too.
+- ``adhesive``: adhesion-controlled friction F_t = tau A (Mergel et al. 2019, cited by seed 001): the
+  contact's total limit is a shear strength times its area, static tau_s A, kinetic tau_k A (tau_s >=
+  tau_k), so its sliding friction is tau_k times its area and its CoF falls wherever the area grows
+  more slowly than the load (a stiffer finger orientation: a smaller area at the same load). Seed 002
+  reads its F = K N^(2/3) as F = S C N^(2/3), S the shear strength and C N^(2/3) = A its contact area,
+  so the default tau = 1.06 / 180 N/mm^2 = 5.89 kPa is its K over its C. For seed 002's finger the two
+  readings coincide; for a pad whose area does not grow as N^(2/3) they differ, and this law keeps
+  F = S A. The total is shared among the pressed nodes as seed 002's per-node law shares it,
+  proportional to sigma^(2/3) A (its real contact area), so the limit is tau A_i exactly for a uniform
+  pressure and low-pressure rim nodes slip first. Sticking is rigid, as for Coulomb; the viscous part
+  applies too.
 
 Everything the kernels need is in one float64 array (``FrictionParams.as_array``) so the functions
 here are numba-callable from any tier's kernel and also callable from Python. Numba compiles them
@@ -158,13 +162,18 @@ def friction_limits(
             out_static[i] *= scale
             out_kinetic[i] = out_static[i]
     elif params[P_LAW] == ADHESIVE:
-        tau_s = params[P_TAU_S]
-        tau_k = params[P_TAU_K]
+        pressed = 0.0  # the area of the nodes pressed onto the plate
+        weight_total = 0.0
         for i in range(n):
-            # a node carries its shear strength only while it is pressed onto the plate
-            a = area[i] if fn[i] > 0.0 else 0.0
-            out_static[i] = tau_s * a
-            out_kinetic[i] = tau_k * a
+            w = fn[i] ** (2.0 / 3.0) * area[i] ** (1.0 / 3.0) if fn[i] > 0.0 else 0.0  # sigma^(2/3) A
+            out_static[i] = w
+            weight_total += w
+            pressed += area[i] if fn[i] > 0.0 else 0.0
+        share = pressed / weight_total if weight_total > 0.0 else 0.0
+        for i in range(n):
+            w = out_static[i] * share  # sums to the pressed area
+            out_static[i] = params[P_TAU_S] * w
+            out_kinetic[i] = params[P_TAU_K] * w
     else:
         mu_s = params[P_MU_S]
         mu_k = params[P_MU_K]

@@ -31,7 +31,15 @@ def test_default_shear_strength_is_seed002s_friction_over_area() -> None:
     assert c.adhesive_shear_static == c.adhesive_shear_kinetic
 
 
-def test_limits_are_shear_strength_times_area_and_sum_to_the_stated_total() -> None:
+def test_uniform_pressure_gives_shear_strength_times_node_area() -> None:
+    p = FrictionParams.from_config(hemisphere())
+    area = np.full(40, 2.5e-7)
+    s, k = limits(p, np.full(40, 1e-3), area)
+    np.testing.assert_allclose(s, TAU_S * area, rtol=1e-13)
+    np.testing.assert_allclose(k, TAU_K * area, rtol=1e-13)
+
+
+def test_limits_sum_to_tau_times_the_pressed_area_shared_as_seed002s_law() -> None:
     p = FrictionParams.from_config(hemisphere())
     rng = np.random.default_rng(3)
     fn = rng.uniform(0.0, 5e-3, 200)
@@ -39,13 +47,17 @@ def test_limits_are_shear_strength_times_area_and_sum_to_the_stated_total() -> N
     area = rng.uniform(1e-8, 1e-7, 200)
     s, k = limits(p, fn, area)
     np.testing.assert_array_equal(s[:7], 0.0)
-    np.testing.assert_allclose(s[7:], TAU_S * area[7:], rtol=1e-15)
-    np.testing.assert_allclose(k[7:], TAU_K * area[7:], rtol=1e-15)
     pressed = float(area[7:].sum())
+    assert k.sum() == pytest.approx(TAU_K * pressed, rel=1e-12)
     assert k.sum() == pytest.approx(p.sliding_force(float(fn.sum()), pressed), rel=1e-12)
     assert s.sum() == pytest.approx(p.static_force(float(fn.sum()), pressed), rel=1e-12)
+    np.testing.assert_allclose(s[7:] / k[7:], TAU_S / TAU_K, rtol=1e-13)
+    # the share of each node: its limit per area goes as sigma^(2/3) (seed 002's tau_crit distribution)
+    per_area = k[7:] / area[7:]
+    sigma = fn[7:] / area[7:]
+    np.testing.assert_allclose(per_area / per_area[0], (sigma / sigma[0]) ** (2 / 3), rtol=1e-12)
     # independent of the load: doubling every normal force changes nothing
-    np.testing.assert_array_equal(limits(p, 2.0 * fn, area)[1], k)
+    np.testing.assert_allclose(limits(p, 2.0 * fn, area)[1], k, rtol=1e-13)
 
 
 def test_total_needs_the_area_and_static_below_kinetic_is_refused() -> None:
@@ -67,14 +79,17 @@ def slide(config: FingertipConfig, depth: float, steps: int = 400, step: float =
 
 @pytest.mark.parametrize("depth", [0.5e-3, 1.0e-3])
 def test_bundle_slides_at_tau_k_times_the_area_never_above_its_limits(depth: float) -> None:
-    states = slide(hemisphere(), depth)
+    config = hemisphere()
+    p = FrictionParams.from_config(config)
+    states = slide(config, depth)
     peak = 0.0
     for s in states:
         n = s.nodes  # type: ignore[attr-defined]
         ft = np.hypot(n.friction_force[:, 0], n.friction_force[:, 1])
+        lim_s, lim_k = limits(p, np.array(n.normal_force), np.array(n.area))
         # no node above its static limit; a sliding node exactly at its kinetic limit
-        assert np.all(ft <= TAU_S * n.area * (1 + 1e-12))
-        np.testing.assert_allclose(ft[~n.stick], TAU_K * n.area[~n.stick], rtol=1e-12)
+        assert np.all(ft <= lim_s * (1 + 1e-12))
+        np.testing.assert_allclose(ft[~n.stick], lim_k[~n.stick], rtol=1e-12)
         peak = max(peak, abs(float(s.force[0])))  # type: ignore[attr-defined]
     last = states[-1]
     assert last.phase == Phase.GROSS_SLIP  # type: ignore[attr-defined]
@@ -133,7 +148,14 @@ def test_reduced_area_is_quadratic_in_the_stuck_displacement() -> None:
 
 
 def test_node_with_full_strain_loses_its_area_but_not_below_zero() -> None:
-    s = slide(hemisphere(shear_area_reduction=1.0e3), 1.0e-3, steps=50)[-1]
-    assert s.contact_area >= 0.0  # type: ignore[attr-defined]
-    assert s.contact_area < 1e-3 * float(s.nodes.area.sum())  # type: ignore[attr-defined]
-    assert math.isfinite(float(s.force[0]))  # type: ignore[attr-defined]
+    beta = 1.0e3
+    ft = Fingertip(hemisphere(shear_area_reduction=beta))
+    for k in range(51):
+        s = ft.step(StageInput(depth=1.0e-3, x=k * 2.0e-5), DT)
+    n = s.nodes
+    l0 = ft.solver.bundle.length[ft.solver.bundle.order[: s.n_contact]]  # type: ignore[attr-defined]
+    reduction = beta * (n.displacement[:, 0] ** 2 + n.displacement[:, 1] ** 2) / l0**2
+    assert np.any(reduction > 1.0)  # the clip is exercised
+    assert s.contact_area == pytest.approx(float(np.sum(n.area * np.maximum(0.0, 1.0 - reduction))), rel=1e-12)
+    assert 0.0 <= s.contact_area < 0.5 * float(n.area.sum())
+    assert math.isfinite(float(s.force[0]))
