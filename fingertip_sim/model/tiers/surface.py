@@ -45,7 +45,25 @@ from numba import njit
 from fingertip_sim.model.bundle import Bundle
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.friction import P_GAMMA, P_LAW, P_VISCOUS, RUBBER, FrictionParams, friction_limits
-from fingertip_sim.model.state import BoolArray, ContactState, FloatArray, NodeArrays, StageInput, no_contact_state
+from fingertip_sim.model.state import (
+    B_AREA,
+    B_ENERGY,
+    B_FORCE,
+    B_MOMENT,
+    B_NCONTACT,
+    B_PHASE,
+    B_STICK,
+    BATCH_COLUMNS,
+    BatchOutputs,
+    BoolArray,
+    ContactState,
+    FloatArray,
+    NodeArrays,
+    Phase,
+    StageInput,
+    no_contact_state,
+    pack_state,
+)
 from fingertip_sim.model.surface import ContactMesh, SurfaceMesh, plane_stress_lame
 from fingertip_sim.model.tiers import classify_phase, moment_origin, register
 
@@ -60,6 +78,10 @@ _FACTOR_CACHE = 24
 # Fast path buffers: rows of the packed node data, of the work array, columns of the outputs, totals.
 N_X, N_Y, N_GAP, N_AREA, N_KN, N_KT, N_MASS = range(7)
 W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_ROWS = range(7)
+S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_ROWS = range(9)  # rows of the (S_ROWS, N, 2) state
+# The kernel's scalars (``_advance``): settings, state carried between calls, and its sweep counts.
+C_DT, C_TOL, C_MAX_SWEEPS, C_RUBBER, C_DAMPED, C_ORIGIN_Z, C_THETA, C_FRESH, C_NSTATE = range(9)
+C_ITER, C_SWEEPS, C_CAPPED, C_ROWS = 9, 10, 11, 12
 O_POS, O_FN, O_FRICTION, O_DISP = 0, 3, 4, 6
 T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC = 0, 3, 6, 7, 8, 9, 11
 _ANDERSON = 8  # Anderson mixing depth of the Gauss-Seidel solve: 8 halves the worst step's sweeps against 5
@@ -320,7 +342,6 @@ class SurfaceSolver:
         self.reference = config.surface_solver == "active_set"
         self.tolerance = config.surface_tolerance
         self.max_sweeps = config.surface_max_sweeps
-        self._hist = np.empty((2, _ANDERSON + 1, 0))  # Anderson history (residuals, iterates), sized per contact
         self.sweeps_total = 0  # Gauss-Seidel sweeps over all steps
         self.capped_steps = 0  # steps whose Gauss-Seidel stopped at surface_max_sweeps, not at the tolerance
         # Fast path: node data, state and outputs in the bundle's gap order, for every cantilever, so a contact
@@ -332,27 +353,34 @@ class SurfaceSolver:
             np.stack([b.x[o], b.y[o], b.gap[o], b.area[o], b.k_normal[o], b.k_tangential[o], self.surface.node_mass[o]])
         )
         lame = self.surface.lame
-        self._damped = lame[2] != 0.0 or lame[3] != 0.0
-        self._p = np.zeros((size, 2))
-        self._v = np.zeros((size, 2))
-        self._v_old = np.zeros((size, 2))
-        self._anchor = np.zeros((size, 2))
-        self._root_prev = np.zeros((size, 2))
-        self._root = np.zeros((size, 2))
-        self._e0 = np.zeros((size, 2))
-        self._friction = np.zeros((size, 2))
+        self._state = np.zeros((S_ROWS, size, 2))  # p, v, v_old, anchor, root_prev, root, e0, friction
         self._stuck = np.ones(size, dtype=np.bool_)
         self._work = np.zeros((W_ROWS, size))
         self._b = np.zeros(2 * size)
         self._ku = np.zeros(2 * size)  # K (p - r) after the last step, updated (recomputed every 1024 steps)
-        self._fresh = 0
-        self._theta = 0.0
+        self._hist = np.empty(2 * (_ANDERSON + 1) * 2 * size)  # Anderson history (residuals, iterates)
         self._out = np.zeros((size, 8))
         self._totals = np.zeros(12)
+        self._ctl = np.zeros(C_ROWS)
+        self._ctl[C_TOL] = self.tolerance
+        self._ctl[C_MAX_SWEEPS] = self.max_sweeps
+        self._ctl[C_RUBBER] = 1.0 if self.rubber else 0.0
+        self._ctl[C_DAMPED] = 1.0 if (lame[2] != 0.0 or lame[3] != 0.0) else 0.0
+        self._ctl[C_ORIGIN_Z] = bundle.shape.base_height + config.sensor_height
+        self._row = np.zeros((1, 6))  # step(): the stage as a one-row batch
+        self._batch_row = np.zeros((1, len(BATCH_COLUMNS)))
+        self._no_contact = np.zeros(len(BATCH_COLUMNS))
+        pack_state(no_contact_state(), self._no_contact)
         self._views: tuple[int, NodeArrays] | None = None
         self._membrane: PrefixMembrane | None = None
-        self._blocks_key: tuple[int, float, int] | None = None
-        self._blocks_val = (np.zeros((0, 4)), np.zeros((0, 3)), np.zeros((0, 4)))
+        # The system of the current contact set and dt (``_build_system``): A, K, C off-diagonal blocks in a
+        # compact block-CSR of the first n nodes, their diagonal blocks, and A's (+ dt c I) eigen-decomposition.
+        self._sys_key: tuple[int, float] | None = None
+        self._cptr = np.zeros(size + 1, dtype=np.int32)
+        self._ccol = np.zeros(0, dtype=np.int32)
+        self._ofd = np.zeros((3, 0, 4))
+        self._dg = np.zeros((3, size, 4))
+        self._eig = np.zeros((size, 4))
         self.reset()
 
     def reset(self) -> None:
@@ -363,7 +391,7 @@ class SurfaceSolver:
         self.root_prev = np.zeros((0, 2))
         self.level = np.zeros(0, dtype=np.int8)
         self.angle = np.zeros(0, dtype=np.int8)
-        self._n_state = 0
+        self._ctl[C_NSTATE] = 0.0
 
     def max_stable_dt(self) -> float | None:
         return None
@@ -399,10 +427,17 @@ class SurfaceSolver:
         return got
 
     def step(self, stage: StageInput, dt: float) -> ContactState:
-        dt = check_dt(dt)
+        if type(dt) is not float or not 0.0 < dt < math.inf:
+            dt = check_dt(dt)
         s = self.surface
-        check_stage(stage, s.bundle)
-        n = s.bundle.n_in_contact(stage.depth)
+        depth = stage.depth
+        try:
+            ok = math.isfinite(depth + stage.x + stage.y + stage.vx + stage.vy + stage.theta)
+        except TypeError:
+            ok = False
+        if not ok or depth >= s.bundle.shape.base_height:
+            check_stage(stage, s.bundle)
+        n = s.bundle.n_in_contact(depth)
         if n == 0:
             self.reset()
             return no_contact_state()
@@ -410,83 +445,84 @@ class SurfaceSolver:
             return self._step_reference(stage, dt, n)
         return self._step_fast(stage, dt, n)
 
+    def run(self, stages: FloatArray, dt: float) -> BatchOutputs:
+        """K steps (rows of depth, x, y, vx, vy, theta) in one kernel call per contact set: the same results as
+        K calls of ``step``."""
+        dt = check_dt(dt)
+        arr = np.ascontiguousarray(stages, dtype=np.float64)
+        count = arr.shape[0]
+        out = np.empty((count, len(BATCH_COLUMNS)))
+        bundle = self.surface.bundle
+        if self.reference:
+            for k, r in enumerate(arr.tolist()):
+                pack_state(self.step(StageInput(*r), dt), out[k])
+            return BatchOutputs.from_columns(out)
+        if count and not float(arr[:, 0].max()) < bundle.shape.base_height:
+            k = int(np.argmax(~(arr[:, 0] < bundle.shape.base_height)))
+            check_stage(StageInput(*arr[k].tolist()), bundle)
+        k = 0
+        while k < count:
+            n = bundle.n_in_contact(float(arr[k, 0]))
+            if n == 0:
+                self.reset()
+                out[k] = self._no_contact
+                k += 1
+                continue
+            k = self._advance(arr, k, n, dt, out)
+        return BatchOutputs.from_columns(out)
+
+    def _advance(self, stages: FloatArray, k: int, n: int, dt: float, out: FloatArray) -> int:
+        """Steps from row k while the contact set stays the first n nodes; returns the next row to do."""
+        if self._sys_key != (n, dt):
+            s = self.surface
+            if self._membrane is None:  # built on first contact
+                self._membrane = PrefixMembrane(s.mesh, s.bundle.order, s.lame)
+                nnz = self._membrane.idx.size
+                self._ccol = np.zeros(nnz, dtype=np.int32)
+                self._ofd = np.zeros((3, nnz, 4))
+            mem = self._membrane
+            mem.assemble(n)
+            _build_system(
+                n, dt, self._nodes, s.friction.viscous, mem.ptr, mem.idx, mem.kb, mem.cb,
+                self._cptr, self._ccol, self._ofd, self._dg, self._eig,
+            )  # fmt: skip
+            self._sys_key = (n, dt)
+        ctl = self._ctl
+        ctl[C_DT] = dt
+        done = _advance(
+            stages, k, n, ctl, self._nodes, self.surface.fparams, self._cptr, self._ccol, self._ofd, self._dg,
+            self._eig, self._state, self._stuck, self._work, self._ku, self._b, self._hist, self._out, self._totals,
+            out,
+        )  # fmt: skip
+        self.iterations = int(ctl[C_ITER])
+        self.sweeps_total = int(ctl[C_SWEEPS])
+        self.capped_steps = int(ctl[C_CAPPED])
+        return int(done)
+
     def _step_fast(self, stage: StageInput, dt: float, n: int) -> ContactState:
-        """One step with the Gauss-Seidel solve; state, work space and outputs live in reused buffers."""
-        s = self.surface
-        if self._membrane is None:  # built on first contact
-            self._membrane = PrefixMembrane(s.mesh, s.bundle.order, s.lame)
-        mem = self._membrane
-        mem.assemble(n)
-        ab, diag, eig = self._blocks(n, dt, mem)
-        n_prev = min(self._n_state, n)
-        if stage.theta != 0.0:
-            cth, sth = math.cos(stage.theta), math.sin(stage.theta)
-        else:
-            cth, sth = 1.0, 0.0
-        w = self._work
-        # Same contact set, base translated: the membrane ignores the translation, so K (p - r) is the last
-        # step's minus k_t times it, and C r' = 0 (no sparse products here).
-        self._fresh += 1
-        same = n_prev == n and self._n_state == n and stage.theta == self._theta and self._fresh % 1024 != 0
-        tol = _prepare(
-            n, n_prev, stage.depth, stage.x, stage.y, cth, sth, dt, self._nodes, self.surface.fparams,
-            mem.ptr, mem.idx, mem.kb, mem.cb, self._damped and not same, same,
-            self._ku, self._p, self._v, self._v_old, self._anchor, self._root_prev, self._stuck, self._root, self._e0,
-            w, self._b,
-        )  # fmt: skip
-        self._theta = stage.theta
-        if self._hist.shape[2] != 2 * n:
-            self._hist = np.empty((2, _ANDERSON + 1, 2 * n))
-        sweeps = gauss_seidel(
-            mem.ptr, mem.idx, ab, diag, eig,
-            self._b[: 2 * n], self._v[:n], w[W_LIMIT, :n], w[W_FK, :n], w[W_VISC, :n], w[W_KC, :n], self._e0[:n],
-            dt, self.rubber, self.tolerance * tol * dt, self.max_sweeps, self._hist[0], self._hist[1],
-            self._friction[:n], self._stuck[:n],
-        )  # fmt: skip
-        self.iterations = min(sweeps, self.max_sweeps)
-        self.sweeps_total += self.iterations
-        if sweeps > self.max_sweeps:
-            self.capped_steps += 1
-        origin_z = s.bundle.shape.base_height - stage.depth + s.config.sensor_height
-        energy = _finish(
-            n, stage.depth, stage.x, stage.y, origin_z, dt, self.rubber, self._nodes, mem.ptr, mem.idx, mem.kb,
-            self._p, self._v, self._v_old, self._anchor, self._root_prev, self._stuck, self._root,
-            self._friction, w, self._out, self._totals, self._ku,
-        )  # fmt: skip
-        self._n_state = n
+        """One step with the Gauss-Seidel solve: the batch kernel on a one-row batch, outputs in reused buffers."""
+        row = self._row[0]
+        row[0] = stage.depth
+        row[1] = stage.x
+        row[2] = stage.y
+        row[3] = stage.vx
+        row[4] = stage.vy
+        row[5] = stage.theta
+        self._advance(self._row, 0, n, dt, self._batch_row)
         tot = self._totals
-        contact_area = float(tot[T_CONTACT_AREA])
-        n_stick = int(tot[T_N_STICK])
+        br = self._batch_row[0]
         return ContactState(
             force=tot[T_FORCE : T_FORCE + 3].copy(),
             moment=tot[T_MOMENT : T_MOMENT + 3].copy(),
-            contact_area=contact_area,
-            stick_ratio=float(tot[T_STICK_AREA]) / contact_area,
-            phase=classify_phase(n, n_stick),
+            contact_area=float(br[B_AREA]),
+            stick_ratio=float(br[B_STICK]),
+            phase=Phase(int(br[B_PHASE])),
             n_contact=n,
             nodes=self._node_views(n),
-            elastic_energy=energy,
+            elastic_energy=float(br[B_ENERGY]),
             kinetic_energy=float(tot[T_KINETIC]),
             inertial_force=np.array([tot[T_INERTIA], tot[T_INERTIA + 1], 0.0]),
         )
-
-    def _blocks(self, n: int, dt: float, mem: PrefixMembrane) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """A = M + dt C + dt^2 K in the membrane's block pattern, its first n diagonal blocks, and those plus the
-        viscous friction's dt c A I decomposed (``block_eigen``); recomputed when the set or dt changes."""
-        key = (n, dt, mem.count)
-        if self._blocks_key != key:
-            ab = dt * mem.cb + (dt * dt) * mem.kb
-            d = mem.dpos[:n]
-            nodes = self._nodes
-            shift = nodes[N_MASS, :n] + (dt * dt) * nodes[N_KT, :n]
-            ab[d, 0] += shift
-            ab[d, 3] += shift
-            diag = np.ascontiguousarray(ab[d][:, [0, 1, 3]])
-            eig = np.empty((n, 4))
-            block_eigen(diag, dt * self.surface.friction.viscous * nodes[N_AREA, :n], eig)
-            self._blocks_val = (ab, diag, eig)
-            self._blocks_key = key
-        return self._blocks_val
 
     def _node_views(self, n: int) -> NodeArrays:
         # Views of the solver's buffers (valid until the next step), built once per contact size.
@@ -860,29 +896,92 @@ def _proximal_rhs(
 
 
 @njit(cache=True, nogil=True)
+def _eigen2(dxx: float, dxy: float, dyy: float) -> tuple[float, float, float, float]:
+    """(ex, ey, d1, d2) of the SPD 2x2 block [[dxx, dxy], [dxy, dyy]], d1 >= d2, e the d1 eigenvector."""
+    half = 0.5 * (dxx + dyy)
+    dif = 0.5 * (dxx - dyy)
+    rad = math.sqrt(dif * dif + dxy * dxy)
+    if rad > 1e-12 * half:
+        if dif >= 0.0:
+            ex, ey = half + rad - dyy, dxy
+        else:
+            ex, ey = dxy, half + rad - dxx
+        nrm = math.sqrt(ex * ex + ey * ey)
+        ex /= nrm
+        ey /= nrm
+    else:
+        ex, ey = 1.0, 0.0
+    return ex, ey, half + rad, half - rad
+
+
+@njit(cache=True, nogil=True)
 def block_eigen(diag: FloatArray, shift: FloatArray, out: FloatArray) -> None:
     """Eigen-decomposition of each SPD 2x2 block diag[i] + shift[i] I: out[i] = (ex, ey, d1, d2), d1 >= d2."""
     for i in range(diag.shape[0]):
-        dxx = diag[i, 0] + shift[i]
-        dxy = diag[i, 1]
-        dyy = diag[i, 2] + shift[i]
-        half = 0.5 * (dxx + dyy)
-        dif = 0.5 * (dxx - dyy)
-        rad = math.sqrt(dif * dif + dxy * dxy)
-        if rad > 1e-12 * half:
-            if dif >= 0.0:
-                ex, ey = half + rad - dyy, dxy
-            else:
-                ex, ey = dxy, half + rad - dxx
-            nrm = math.sqrt(ex * ex + ey * ey)
-            ex /= nrm
-            ey /= nrm
-        else:
-            ex, ey = 1.0, 0.0
+        ex, ey, d1, d2 = _eigen2(diag[i, 0] + shift[i], diag[i, 1], diag[i, 2] + shift[i])
         out[i, 0] = ex
         out[i, 1] = ey
-        out[i, 2] = half + rad
-        out[i, 3] = half - rad
+        out[i, 2] = d1
+        out[i, 3] = d2
+
+
+@njit(cache=True, nogil=True)
+def _build_system(
+    n: int,
+    dt: float,
+    nodes: FloatArray,
+    viscous: float,
+    bptr: npt.NDArray[np.int32],
+    bidx: npt.NDArray[np.int32],
+    kb: FloatArray,
+    cb: FloatArray,
+    cptr: npt.NDArray[np.int32],
+    ccol: npt.NDArray[np.int32],
+    ofd: FloatArray,
+    dg: FloatArray,
+    eig: FloatArray,
+) -> None:
+    """The system of the first n nodes from the membrane's blocks (``PrefixMembrane``), O(blocks of n rows).
+
+    Off-diagonal blocks of A = M + dt C + dt^2 K, K_e and C_e (``ofd[0..2]``, (xx, xy, yx, yy)) in a compact
+    block-CSR (``cptr``, ``ccol``: the columns < n other than the row, sorted), the diagonal blocks likewise
+    (``dg[0..2]``; A's includes m_i + dt^2 k_t,i), and A's diagonal blocks plus the viscous friction's dt c A_i I
+    decomposed (``eig``, as ``block_eigen``).
+    """
+    mass = nodes[N_MASS]
+    kt = nodes[N_KT]
+    area = nodes[N_AREA]
+    dt2 = dt * dt
+    m = 0
+    for i in range(n):
+        cptr[i] = m
+        for j in range(bptr[i], bptr[i + 1]):
+            c = bidx[j]
+            if c >= n:
+                break  # columns are sorted: the rest are nodes out of contact
+            if c == i:
+                for q in range(4):
+                    dg[0, i, q] = dt * cb[j, q] + dt2 * kb[j, q]
+                    dg[1, i, q] = kb[j, q]
+                    dg[2, i, q] = cb[j, q]
+                shift = mass[i] + dt2 * kt[i]
+                dg[0, i, 0] += shift
+                dg[0, i, 3] += shift
+            else:
+                ccol[m] = c
+                for q in range(4):
+                    ofd[0, m, q] = dt * cb[j, q] + dt2 * kb[j, q]
+                    ofd[1, m, q] = kb[j, q]
+                    ofd[2, m, q] = cb[j, q]
+                m += 1
+    cptr[n] = m
+    for i in range(n):
+        cv = dt * viscous * area[i]
+        ex, ey, d1, d2 = _eigen2(dg[0, i, 0] + cv, dg[0, i, 1], dg[0, i, 3] + cv)
+        eig[i, 0] = ex
+        eig[i, 1] = ey
+        eig[i, 2] = d1
+        eig[i, 3] = d2
 
 
 @njit(cache=True, nogil=True)
@@ -929,9 +1028,9 @@ def _slide(
 
 @njit(cache=True, nogil=True)
 def _sweep(
-    optr: npt.NDArray[np.int32],
-    oidx: npt.NDArray[np.int32],
-    oval: FloatArray,
+    cptr: npt.NDArray[np.int32],
+    ccol: npt.NDArray[np.int32],
+    oa: FloatArray,
     diag: FloatArray,
     eig: FloatArray,
     b: FloatArray,
@@ -946,9 +1045,10 @@ def _sweep(
     friction: FloatArray,
     stuck: BoolArray,
 ) -> float:
-    """One forward sweep of exact 2x2 block updates over the first n = len(diag) nodes; returns
-    sum_i |A_ii dv_i| (impulse units). The block rows may hold the diagonal and columns >= n: skipped."""
-    n = diag.shape[0]
+    """One forward sweep of exact 2x2 block updates over the first n = len(v) nodes; returns
+    sum_i |A_ii dv_i| (impulse units). ``oa``: A's off-diagonal blocks in the compact block-CSR ``cptr``,
+    ``ccol``; ``diag``: its diagonal blocks (xx, xy, yx, yy)."""
+    n = v.shape[0]
     change = 0.0
     moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
     for i in range(n):
@@ -958,26 +1058,22 @@ def _sweep(
         tx = b[2 * i]
         ty = b[2 * i + 1]
         if moving > 0:
-            for j in range(optr[i], optr[i + 1]):
-                c = oidx[j]
-                if c >= n:
-                    break  # columns are sorted: the rest are nodes out of contact
-                if c == i:
-                    continue
+            for j in range(cptr[i], cptr[i + 1]):
+                c = ccol[j]
                 ux = v[c, 0]
                 uy = v[c, 1]
-                tx -= oval[j, 0] * ux + oval[j, 1] * uy
-                ty -= oval[j, 2] * ux + oval[j, 3] * uy
+                tx -= oa[j, 0] * ux + oa[j, 1] * uy
+                ty -= oa[j, 2] * ux + oa[j, 3] * uy
         dxx = diag[i, 0]
         dxy = diag[i, 1]
-        dyy = diag[i, 2]
+        dyy = diag[i, 3]
         cv = dt * visc[i]
-        pxx = dxx + cv
-        pyy = dyy + cv
         lim = limit[i]
         ox = v[i, 0]
         oy = v[i, 1]
         if rubber:
+            pxx = dxx + cv
+            pyy = dyy + cv
             kc = k_c[i]
             ex0 = e0[i, 0]
             ey0 = e0[i, 1]
@@ -998,16 +1094,15 @@ def _sweep(
                 ex, ey = _slide(
                     eig[i, 0], eig[i, 1], eig[i, 2], eig[i, 3], rx, ry, dt * dt * lim, math.sqrt(gx * gx + gy * gy)
                 )
-                em = math.sqrt(ex * ex + ey * ey)
-                fx = -lim * ex / em
-                fy = -lim * ey / em
+                em = lim / math.sqrt(ex * ex + ey * ey)
+                fx = -em * ex
+                fy = -em * ey
             nx = (ex - ex0) / dt
             ny = (ey - ey0) / dt
             fx -= visc[i] * nx
             fy -= visc[i] * ny
         else:
-            tm = math.sqrt(tx * tx + ty * ty)
-            st = tm <= dt * lim
+            st = tx * tx + ty * ty <= (dt * lim) ** 2
             if st:
                 nx = 0.0
                 ny = 0.0
@@ -1019,16 +1114,17 @@ def _sweep(
                 nx, ny = _slide(
                     eig[i, 0], eig[i, 1], eig[i, 2], eig[i, 3], tx, ty, dt * lim, math.sqrt(ox * ox + oy * oy)
                 )
-                sm = math.sqrt(nx * nx + ny * ny)
-                fx = -lim * nx / sm - visc[i] * nx
-                fy = -lim * ny / sm - visc[i] * ny
+                sm = lim / math.sqrt(nx * nx + ny * ny) + visc[i]
+                fx = -sm * nx
+                fy = -sm * ny
         if (ox != 0.0 or oy != 0.0) != (nx != 0.0 or ny != 0.0):
             moving += 1 if ox == 0.0 and oy == 0.0 else -1
         ddx = nx - ox
         ddy = ny - oy
-        change += math.sqrt((dxx * ddx + dxy * ddy) ** 2 + (dxy * ddx + dyy * ddy) ** 2)
-        v[i, 0] = nx
-        v[i, 1] = ny
+        if ddx != 0.0 or ddy != 0.0:
+            change += math.sqrt((dxx * ddx + dxy * ddy) ** 2 + (dxy * ddx + dyy * ddy) ** 2)
+            v[i, 0] = nx
+            v[i, 1] = ny
         friction[i, 0] = fx
         friction[i, 1] = fy
         stuck[i] = st
@@ -1037,9 +1133,9 @@ def _sweep(
 
 @njit(cache=True, nogil=True)
 def gauss_seidel(
-    optr: npt.NDArray[np.int32],
-    oidx: npt.NDArray[np.int32],
-    oval: FloatArray,
+    cptr: npt.NDArray[np.int32],
+    ccol: npt.NDArray[np.int32],
+    oa: FloatArray,
     diag: FloatArray,
     eig: FloatArray,
     b: FloatArray,
@@ -1066,8 +1162,8 @@ def gauss_seidel(
     spring's Huber energy of e_i = e0_i + dt v_i (elastic to gamma_crit, then the sliding force) plus the
     viscous part. Each node's 2x2 block problem is solved exactly with its neighbours held (stick when
     the holding impulse is inside the disc, else slide, ``_slide``), so a sweep never increases the
-    potential. ``oval`` (nnz, 4) holds A's blocks (xx, xy, yx, yy) in block-CSR (``optr``, ``oidx``,
-    columns sorted; the diagonal and columns >= n are skipped), ``diag`` (n, 3) its diagonal blocks,
+    potential. ``oa`` (nnz, 4) holds A's off-diagonal blocks (xx, xy, yx, yy) in the compact block-CSR
+    of the contact set (``cptr``, ``ccol``, ``_build_system``), ``diag`` (n, 4) its diagonal blocks,
     ``eig`` those plus dt c_i I decomposed (``block_eigen``). Converged when a sweep moves the nodes by
     at most ``tol`` in impulse units, sum_i |A_ii dv_i|. The sweep is a fixed-point map v -> G(v);
     Anderson mixing over the last m = len(hist_f) - 1 residuals G(v) - v (type II, regularised normal
@@ -1090,7 +1186,7 @@ def gauss_seidel(
     best = np.inf
     for sweep in range(max_sweeps):
         x[:] = vf
-        change = _sweep(optr, oidx, oval, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
+        change = _sweep(cptr, ccol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
         if change <= tol:
             return sweep + 1
         if m == 0:
@@ -1171,21 +1267,15 @@ def _prepare(
     dt: float,
     nodes: FloatArray,
     fparams: FloatArray,
-    bptr: npt.NDArray[np.int32],
-    bidx: npt.NDArray[np.int32],
-    kb: FloatArray,
-    cb: FloatArray,
+    cptr: npt.NDArray[np.int32],
+    ccol: npt.NDArray[np.int32],
+    ofd: FloatArray,
+    dg: FloatArray,
     damped: bool,
     translated: bool,
     ku: FloatArray,
-    p: FloatArray,
-    v: FloatArray,
-    v_old: FloatArray,
-    anchor: FloatArray,
-    root_prev: FloatArray,
+    st: FloatArray,
     stuck: BoolArray,
-    root: FloatArray,
-    e0: FloatArray,
     work: FloatArray,
     b: FloatArray,
 ) -> float:
@@ -1197,6 +1287,13 @@ def _prepare(
     K (p^n - r^{n+1}) = ``ku`` - k_t dr (the membrane's K annihilates translations). Leaves
     K (p^n - r^{n+1}) in ``ku``.
     """
+    p = st[S_P]
+    v = st[S_V]
+    v_old = st[S_VOLD]
+    anchor = st[S_ANCHOR]
+    root_prev = st[S_RPREV]
+    root = st[S_ROOT]
+    e0 = st[S_E0]
     x = nodes[N_X]
     y = nodes[N_Y]
     gap = nodes[N_GAP]
@@ -1239,34 +1336,40 @@ def _prepare(
         v_old[i, 1] = v[i, 1]
     kt = nodes[N_KT]
     mass = nodes[N_MASS]
+    kd = dg[1]
+    cd = dg[2]
+    ko = ofd[1]
+    co = ofd[2]
     for i in range(n):
         if translated:
             ax = ku[2 * i] - kt[i] * (root[i, 0] - root_prev[i, 0])
             ay = ku[2 * i + 1] - kt[i] * (root[i, 1] - root_prev[i, 1])
         else:
-            ax = kt[i] * (p[i, 0] - root[i, 0])
-            ay = kt[i] * (p[i, 1] - root[i, 1])
-            for j in range(bptr[i], bptr[i + 1]):
-                c = bidx[j]
-                if c >= n:
-                    break
+            ux = p[i, 0] - root[i, 0]
+            uy = p[i, 1] - root[i, 1]
+            ax = kt[i] * ux + kd[i, 0] * ux + kd[i, 1] * uy
+            ay = kt[i] * uy + kd[i, 2] * ux + kd[i, 3] * uy
+            for j in range(cptr[i], cptr[i + 1]):
+                c = ccol[j]
                 ux = p[c, 0] - root[c, 0]
                 uy = p[c, 1] - root[c, 1]
-                ax += kb[j, 0] * ux + kb[j, 1] * uy
-                ay += kb[j, 2] * ux + kb[j, 3] * uy
+                ax += ko[j, 0] * ux + ko[j, 1] * uy
+                ay += ko[j, 2] * ux + ko[j, 3] * uy
         ku[2 * i] = ax
         ku[2 * i + 1] = ay
         bx = mass[i] * v[i, 0] - dt * ax
         by = mass[i] * v[i, 1] - dt * ay
         if damped:  # + dt C (r^{n+1} - r^n) / dt
-            for j in range(bptr[i], bptr[i + 1]):
-                c = bidx[j]
-                if c >= n:
-                    break
+            dx = root[i, 0] - root_prev[i, 0]
+            dy = root[i, 1] - root_prev[i, 1]
+            bx += cd[i, 0] * dx + cd[i, 1] * dy
+            by += cd[i, 2] * dx + cd[i, 3] * dy
+            for j in range(cptr[i], cptr[i + 1]):
+                c = ccol[j]
                 dx = root[c, 0] - root_prev[c, 0]
                 dy = root[c, 1] - root_prev[c, 1]
-                bx += cb[j, 0] * dx + cb[j, 1] * dy
-                by += cb[j, 2] * dx + cb[j, 3] * dy
+                bx += co[j, 0] * dx + co[j, 1] * dy
+                by += co[j, 2] * dx + co[j, 3] * dy
         b[2 * i] = bx
         b[2 * i + 1] = by
     return capacity
@@ -1275,24 +1378,18 @@ def _prepare(
 @njit(cache=True, nogil=True)
 def _finish(
     n: int,
-    depth: float,
     sx: float,
     sy: float,
     origin_z: float,
     dt: float,
     rubber: bool,
     nodes: FloatArray,
-    bptr: npt.NDArray[np.int32],
-    bidx: npt.NDArray[np.int32],
-    kb: FloatArray,
-    p: FloatArray,
-    v: FloatArray,
-    v_old: FloatArray,
-    anchor: FloatArray,
-    root_prev: FloatArray,
+    cptr: npt.NDArray[np.int32],
+    ccol: npt.NDArray[np.int32],
+    ofd: FloatArray,
+    dg: FloatArray,
+    st: FloatArray,
     stuck: BoolArray,
-    root: FloatArray,
-    friction: FloatArray,
     work: FloatArray,
     out: FloatArray,
     totals: FloatArray,
@@ -1303,13 +1400,18 @@ def _finish(
     Energy: normal springs 1/2 f_n^2 / k_n, cantilevers and membrane 1/2 u^T K u with u = p - r, and the
     rubber contact springs 1/2 k_c |p - anchor|^2. Updates ``ku`` to K u^{n+1} for the next step.
     """
+    p = st[S_P]
+    v = st[S_V]
+    v_old = st[S_VOLD]
+    anchor = st[S_ANCHOR]
+    root_prev = st[S_RPREV]
+    root = st[S_ROOT]
+    friction = st[S_FRIC]
     area = nodes[N_AREA]
     kn = nodes[N_KN]
     fn = work[W_FN]
     visc = work[W_VISC]
     k_c = work[W_KC]
-    pf = p.reshape(-1)
-    rf = root.reshape(-1)
     for i in range(n):
         p[i, 0] += dt * v[i, 0]
         p[i, 1] += dt * v[i, 1]
@@ -1363,20 +1465,20 @@ def _finish(
     # K u^{n+1} = K (p^n - r^{n+1}) + dt K v: only the moving nodes' columns; K is symmetric, so the block
     # (c, i) is the transpose of (i, c)
     kt = nodes[N_KT]
+    kd = dg[1]
+    ko = ofd[1]
     for i in range(n):
         vx = dt * v[i, 0]
         vy = dt * v[i, 1]
         if vx != 0.0 or vy != 0.0:
-            ku[2 * i] += kt[i] * vx
-            ku[2 * i + 1] += kt[i] * vy
-            for j in range(bptr[i], bptr[i + 1]):
-                c = bidx[j]
-                if c >= n:
-                    break
-                ku[2 * c] += kb[j, 0] * vx + kb[j, 2] * vy
-                ku[2 * c + 1] += kb[j, 1] * vx + kb[j, 3] * vy
-    for r in range(2 * n):
-        energy += 0.5 * (pf[r] - rf[r]) * ku[r]
+            ku[2 * i] += kt[i] * vx + kd[i, 0] * vx + kd[i, 2] * vy
+            ku[2 * i + 1] += kt[i] * vy + kd[i, 1] * vx + kd[i, 3] * vy
+            for j in range(cptr[i], cptr[i + 1]):
+                c = ccol[j]
+                ku[2 * c] += ko[j, 0] * vx + ko[j, 2] * vy
+                ku[2 * c + 1] += ko[j, 1] * vx + ko[j, 3] * vy
+    for i in range(n):
+        energy += 0.5 * ((p[i, 0] - root[i, 0]) * ku[2 * i] + (p[i, 1] - root[i, 1]) * ku[2 * i + 1])
     totals[T_FORCE] = f_x
     totals[T_FORCE + 1] = f_y
     totals[T_FORCE + 2] = f_z
@@ -1397,3 +1499,94 @@ def _finish(
     totals[T_INERTIA + 1] = i_y / dt
     totals[T_KINETIC] = kinetic
     return energy
+
+
+@njit(cache=True, nogil=True)
+def _advance(
+    stages: FloatArray,
+    k0: int,
+    n: int,
+    ctl: FloatArray,
+    nodes: FloatArray,
+    fparams: FloatArray,
+    cptr: npt.NDArray[np.int32],
+    ccol: npt.NDArray[np.int32],
+    ofd: FloatArray,
+    dg: FloatArray,
+    eig: FloatArray,
+    st: FloatArray,
+    stuck: BoolArray,
+    work: FloatArray,
+    ku: FloatArray,
+    b: FloatArray,
+    hist: FloatArray,
+    out: FloatArray,
+    totals: FloatArray,
+    batch: FloatArray,
+) -> int:
+    """Steps k0, k0 + 1, ... of ``stages`` while the contact set is the first n nodes (``_build_system``'s);
+    returns the first row not done. Row k of ``batch`` gets the step's outputs (``BATCH_COLUMNS``), ``out``
+    and ``totals`` those of the last step; ``ctl`` carries dt, the solver settings, the state between calls
+    (last theta, steps since ``ku`` was recomputed, contact size of the state) and the sweep counts."""
+    dt = ctl[C_DT]
+    rubber = ctl[C_RUBBER] != 0.0
+    damped = ctl[C_DAMPED] != 0.0
+    max_sweeps = int(ctl[C_MAX_SWEEPS])
+    gap = nodes[N_GAP]
+    size = gap.shape[0]
+    depth_hi = gap[n] if n < size else math.inf  # the set stays the first n nodes for gap[n-1] < depth <= gap[n]
+    depth_lo = gap[n - 1]
+    two_n = 2 * n
+    span = hist.shape[0] // (2 * 2 * size)  # Anderson depth + 1
+    hist_f = hist[: span * two_n].reshape((span, two_n))
+    hist_g = hist[span * two_n : 2 * span * two_n].reshape((span, two_n))
+    v = st[S_V, :n]
+    for k in range(k0, stages.shape[0]):
+        depth = stages[k, 0]
+        if not (depth_lo < depth <= depth_hi):
+            return k
+        sx = stages[k, 1]
+        sy = stages[k, 2]
+        theta = stages[k, 5]
+        n_state = int(ctl[C_NSTATE])
+        n_prev = min(n_state, n)
+        if theta != 0.0:
+            cth = math.cos(theta)
+            sth = math.sin(theta)
+        else:
+            cth = 1.0
+            sth = 0.0
+        # Same contact set, base translated: the membrane ignores the translation, so K (p - r) is the last
+        # step's minus k_t times it, and C r' = 0 (no sparse products here).
+        fresh = int(ctl[C_FRESH]) + 1
+        ctl[C_FRESH] = fresh % 1024
+        same = n_prev == n and n_state == n and theta == ctl[C_THETA] and fresh % 1024 != 0
+        capacity = _prepare(
+            n, n_prev, depth, sx, sy, cth, sth, dt, nodes, fparams, cptr, ccol, ofd, dg, damped and not same, same,
+            ku, st, stuck, work, b,
+        )  # fmt: skip
+        ctl[C_THETA] = theta
+        sweeps = gauss_seidel(
+            cptr, ccol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
+            work[W_KC, :n], st[S_E0, :n], dt, rubber, ctl[C_TOL] * capacity * dt, max_sweeps, hist_f, hist_g,
+            st[S_FRIC, :n], stuck[:n],
+        )  # fmt: skip
+        ctl[C_ITER] = min(sweeps, max_sweeps)
+        ctl[C_SWEEPS] += min(sweeps, max_sweeps)
+        if sweeps > max_sweeps:
+            ctl[C_CAPPED] += 1.0
+        origin_z = ctl[C_ORIGIN_Z] - depth
+        energy = _finish(n, sx, sy, origin_z, dt, rubber, nodes, cptr, ccol, ofd, dg, st, stuck, work, out, totals, ku)
+        ctl[C_NSTATE] = n
+        row = batch[k]
+        for q in range(3):
+            row[B_FORCE + q] = totals[T_FORCE + q]
+            row[B_MOMENT + q] = totals[T_MOMENT + q]
+        area = totals[T_CONTACT_AREA]
+        row[B_STICK] = totals[T_STICK_AREA] / area
+        row[B_AREA] = area
+        n_stick = int(totals[T_N_STICK])
+        row[B_PHASE] = 1.0 if n_stick == n else (3.0 if n_stick == 0 else 2.0)
+        row[B_NCONTACT] = n
+        row[B_ENERGY] = energy
+    return int(stages.shape[0])
