@@ -13,9 +13,11 @@ the peak of |F_t| / F_n before gross slip ends the stick-slip transition (the fi
 dynamic CoF: the mean of |F_t| / F_n over the steady window. Everything comes from
 ``offline.run_scene`` with the ``bundle`` tier (the fingerpad's live theta, roll and bulk compliance).
 
-Roll compliance: the only parameter of this study that the normal-loading calibration cannot fix.
-``fit_roll`` picks it by a bounded scalar search (scipy) on the *measured 0 and 45 degree* area changes
-alone (``reference/seed001_sliding_area_change.csv``); the 15 and 30 degree values are predictions.
+Roll compliance and shear-induced area reduction (``shear_area_reduction``, the bundle tier's
+a (1 - beta (u / l0)^2) per node): the two parameters of this study that the normal-loading calibration
+cannot fix. ``fit_sliding`` picks both together (bounded Nelder-Mead, scipy) on the *measured 0 and 45
+degree* area changes alone (``reference/seed001_sliding_area_change.csv``); the 15 and 30 degree values
+are predictions.
 """
 
 from __future__ import annotations
@@ -102,21 +104,46 @@ def measured_area_change(path: Path) -> dict[tuple[str, float], float]:
             for r in rows}
 
 
-def fit_roll(config: FingertipConfig, measured: dict[tuple[str, float], float], *, bounds: tuple[float, float],
-             maxiter: int = 16, progress: Callable[[float, float], None] | None = None) -> tuple[float, float]:
-    """roll_compliance minimising the squared area-change error at the measured points; (value, error)."""
-    from scipy.optimize import minimize_scalar
+@dataclasses.dataclass(frozen=True)
+class SlidingFit:
+    roll_compliance: float  # [rad/(N m)]
+    shear_area_reduction: float  # beta
+    error: float  # sum of squared area-change errors at the measured points
+    evaluations: int
 
-    def err(log_c: float) -> float:
-        c = replace_validated(config, roll_compliance=float(math.exp(log_c)))
+
+def fit_sliding(config: FingertipConfig, measured: dict[tuple[str, float], float], *,
+                roll_bounds: tuple[float, float], beta_bounds: tuple[float, float] | None = (0.0, 2.0),
+                start: tuple[float, float] = (10.0, 0.05), maxfev: int = 80,
+                progress: Callable[[float, float, float], None] | None = None) -> SlidingFit:
+    """roll_compliance and (unless ``beta_bounds`` is None) shear_area_reduction minimising the squared
+    area-change error at the measured points: bounded Nelder-Mead over (log c_roll, beta), or a bounded
+    scalar search over log c_roll alone with beta kept from ``config``."""
+    from scipy.optimize import minimize, minimize_scalar
+
+    count = 0
+
+    def err(log_c: float, beta: float) -> float:
+        nonlocal count
+        count += 1
+        c = replace_validated(config, roll_compliance=float(math.exp(log_c)), shear_area_reduction=float(beta))
         e = sum((slide(c, deg, d).area_change - v) ** 2 for (d, deg), v in measured.items())
         if progress is not None:
-            progress(math.exp(log_c), e)
+            progress(math.exp(log_c), beta, e)
         return e
 
-    res = minimize_scalar(err, bounds=(math.log(bounds[0]), math.log(bounds[1])), method="bounded",
-                          options={"maxiter": maxiter, "xatol": 0.05})
-    return float(math.exp(res.x)), float(res.fun)
+    lo, hi = math.log(roll_bounds[0]), math.log(roll_bounds[1])
+    if beta_bounds is None:
+        beta = config.shear_area_reduction
+        res = minimize_scalar(lambda x: err(x, beta), bounds=(lo, hi), method="bounded",
+                              options={"maxiter": 16, "xatol": 0.05})
+        return SlidingFit(float(math.exp(res.x)), beta, float(res.fun), count)
+    x0 = [min(max(math.log(start[0]), lo), hi), min(max(start[1], beta_bounds[0]), beta_bounds[1])]
+    res = minimize(lambda x: err(float(x[0]), float(x[1])), x0, method="Nelder-Mead",
+                   bounds=[(lo, hi), beta_bounds],
+                   options={"maxfev": maxfev, "xatol": 0.01, "fatol": 1.0e-6, "initial_simplex":
+                            [x0, [x0[0] + 0.5, x0[1]], [x0[0], x0[1] + 0.05]]})
+    return SlidingFit(float(math.exp(res.x[0])), float(res.x[1]), float(res.fun), count)
 
 
 def mindlin_stick_ratio(load_ratio: np.ndarray) -> np.ndarray:

@@ -46,6 +46,16 @@ def test_rubber_cof_and_bulk_depth() -> None:
         r.pad_depth(1e-15)
 
 
+def test_adhesive_cof_is_tau_times_area_over_load_and_falls_with_angle() -> None:
+    config = PAD.__class__(**{**PAD.__dict__, "friction_law": "adhesive"})
+    tau = config.adhesive_shear_kinetic
+    r0, r45 = cal.NormalResponse(config, 0.0), cal.NormalResponse(config, math.radians(45))
+    for f in (0.12, 0.45, 1.0):
+        assert r0.cof(f) == pytest.approx(tau * r0.area(f) / f, rel=1e-9)
+        assert r45.cof(f) < r0.cof(f)  # the stiffer orientation: less area at the same load
+    assert r0.cof(1.0) < r0.cof(0.45) < r0.cof(0.12)
+
+
 def test_rotation_stiffens_and_shrinks_the_contact() -> None:
     r0, r45 = cal.NormalResponse(PAD, 0.0), cal.NormalResponse(PAD, math.radians(45))
     assert r45.stage_depth(1.0) < r0.stage_depth(1.0)

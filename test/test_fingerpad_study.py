@@ -11,7 +11,7 @@ import pytest
 from fingertip_sim import calibration as cal
 from fingertip_sim import fingerpad_study as fs
 from fingertip_sim.cli import main
-from fingertip_sim.commands.fingerpad_study import BEGIN, END, write_section
+from fingertip_sim.commands.fingerpad_study import BEGIN, END, checked_table, write_section
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.params import replace_validated
 from fingertip_sim.model.state import Phase
@@ -62,6 +62,42 @@ def test_cof_falls_with_normal_force(config: FingertipConfig) -> None:
     assert cofs[1] == pytest.approx(1.06 * 1.5 ** (-1 / 3), rel=0.02)
 
 
+def test_adhesive_cof_falls_with_angle_as_the_area(config: FingertipConfig) -> None:
+    """tau A / N: the stiffer 45 deg orientation (smaller area at 1 N) has the lower CoF, by the area ratio."""
+    adh = replace_validated(config, friction_law="adhesive", roll_compliance=0.0)
+    r0, r45 = (fs.slide(adh, deg, "radial") for deg in (0.0, 45.0))
+    for r in (r0, r45):
+        assert r.series.phase[-1] == int(Phase.GROSS_SLIP)
+        assert r.dynamic_cof == pytest.approx(adh.adhesive_shear_kinetic * r.area_steady / 1.0, rel=0.02)
+        assert r.static_cof >= r.dynamic_cof - 1e-3
+    assert r45.dynamic_cof < 0.7 * r0.dynamic_cof
+    assert r45.dynamic_cof / r0.dynamic_cof == pytest.approx(r45.area_onset / r0.area_onset, rel=0.03)
+
+
+def test_adhesive_static_strength_gives_a_static_peak(config: FingertipConfig) -> None:
+    adh = replace_validated(config, friction_law="adhesive", roll_compliance=0.0,
+                            adhesive_shear_static=1.3 * config.adhesive_shear_kinetic)
+    r = fs.slide(adh, 0.0, "radial")
+    assert r.static_cof > 1.1 * r.dynamic_cof
+
+
+def test_shear_area_reduction_shrinks_both_directions_alike_at_0_deg(config: FingertipConfig) -> None:
+    plain = replace_validated(config, roll_compliance=0.0)
+    shrunk = replace_validated(plain, shear_area_reduction=0.05)
+    base = fs.slide(plain, 0.0, "radial").area_change
+    rad, uln = (fs.slide(shrunk, 0.0, d).area_change for d in ("radial", "ulnar"))
+    assert base == pytest.approx(0.0, abs=1e-12)  # no roll, no reduction: the contact set cannot change
+    assert rad < -0.01 and rad == pytest.approx(uln, abs=1e-3)
+
+
+def test_checked_table_refuses_empty_tables() -> None:
+    with pytest.raises(RuntimeError, match="no rows"):
+        checked_table("area-change", ["a", "b"], [], (1,))
+    with pytest.raises(RuntimeError, match="no model values"):
+        checked_table("area-change", ["a", "b"], [["0", "—"], ["45", "—"]], (1,))
+    assert checked_table("t", ["a", "b"], [["0", "1.0"]], (1,)).count("\n") == 3
+
+
 def test_stick_ratio_falls_from_one_to_zero(runs: dict[tuple[str, float], fs.SlideResult]) -> None:
     q, s = fs.stick_curve(runs[("radial", 0.0)])
     assert s[0] == 1.0 and s[-1] == 0.0
@@ -105,16 +141,44 @@ def test_measured_area_change_has_no_held_out_rows() -> None:
     assert set(m) == {("radial", 0.0), ("radial", 45.0), ("ulnar", 0.0), ("ulnar", 45.0)}
 
 
+def tables(text: str) -> list[list[str]]:
+    """The markdown tables of ``text``: each a list of its lines (header, rule, rows)."""
+    out: list[list[str]] = []
+    current: list[str] = []
+    for line in [*text.splitlines(), ""]:
+        if line.startswith("|"):
+            current.append(line)
+        elif current:
+            out.append(current)
+            current = []
+    return out
+
+
 @needs_reference
-def test_command_writes_figures_and_section(tmp_path: Path) -> None:
+@pytest.mark.parametrize("forces", ["1", "0.5"])
+def test_command_writes_figures_and_section(tmp_path: Path, forces: str) -> None:
     (tmp_path / "fingerpad.md").write_text("# Fingerpad\n")
     params = tmp_path / "p.yaml"
     params.write_text((ROOT / "config" / "human_index.yaml").read_text())
     status = main(["fingerpad-study", "--params", str(params), "--reference", str(REFERENCE), "--docs",
-                   str(tmp_path), "--node-spacing", "1e-3", "--roll-compliance", "5", "--angles", "0,45",
-                   "--forces", "1", "--quiet"])
+                   str(tmp_path), "--node-spacing", "1e-3", "--roll-compliance", "5", "--shear-area-reduction",
+                   "0.05", "--angles", "0,45", "--forces", forces, "--quiet"])
     assert status == 0
     for name in ("fingerpad_sliding_area.png", "fingerpad_cof.png", "fingerpad_stick_ratio.png"):
         assert (tmp_path / "figures" / name).stat().st_size > 1000
     text = (tmp_path / "fingerpad.md").read_text()
-    assert "| 45 |" in text and "radial 45 deg: shrinks" in text
+    assert "radial 45 deg: shrinks" in text
+    found = tables(text)
+    assert len(found) == 3  # area change at 1 N, area change by force, CoF
+    for t in found:
+        assert len(t) >= 3, t  # header, rule and at least one row
+        assert all(line.count("|") == t[0].count("|") for line in t)
+    area, by_force, cof = found
+    assert len(by_force) == 2 + 2  # one row per angle
+    assert by_force[0].count("|") == 2 + 2 * len({float(forces), 1.0})  # radial and ulnar per force (1 N always)
+    assert [row.split("|")[1].strip() for row in area[2:]] == ["0", "45"]
+    for row in area[2:]:  # every model cell holds a number, whatever --forces was
+        cells = [c.strip() for c in row.split("|")[1:-1]]
+        assert all(c.endswith("%") for c in (cells[2], cells[3], cells[5], cells[6])), row
+    assert len(cof) == 2 + 4  # 2 angles x 2 directions at the one force asked for
+    assert all(row.split("|")[1].strip() == forces for row in cof[2:])

@@ -222,14 +222,19 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
     if bar is not None:
         bar.close()
     r = cal.NormalResponse(result.config, 0.0)
+    # the same contact with adhesive friction, tau A (tau = seed 002's K / C unless the parameters set it)
+    adhesive = replace_validated(result.config, friction_law="adhesive")
+    r_adh = cal.NormalResponse(adhesive, 0.0)
     out_rows = []
     forces = np.array([t["force"] for t in table])
     for t in table:
         area = r.area(t["force"])
         cof = r.cof(t["force"])
+        cof_adh = r_adh.cof(t["force"])
         out_rows.append([f"{t['depth'] * 1e3:g}", f"{t['force']:g}", f"{t['area'] * 1e6:g}", f"{area * 1e6:.1f}",
                          f"{100 * (area / t['area'] - 1):+.1f} %", f"{t['cof']:g}", f"{cof:.3f}",
-                         f"{100 * (cof / t['cof'] - 1):+.1f} %", f"{r.stage_depth(t['force']) * 1e3:.2f}"])
+                         f"{100 * (cof / t['cof'] - 1):+.1f} %", f"{cof_adh:.3f}",
+                         f"{100 * (cof_adh / t['cof'] - 1):+.1f} %", f"{r.stage_depth(t['force']) * 1e3:.2f}"])
     grid = np.geomspace(0.08, 0.6, 40)
     import matplotlib
 
@@ -241,6 +246,8 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
     ax1.plot(forces, [t["area"] * 1e6 for t in table], "o", label="seed 002 Table 1")
     ax1.set(xlabel="normal force [N]", ylabel="contact area [mm^2]", title="seed 002: area vs force")
     ax2.plot(grid, [r.cof(float(f)) for f in grid], label=f"model (rubber, K = {rubber_k:g})")
+    ax2.plot(grid, [r_adh.cof(float(f)) for f in grid], "--",
+             label=f"model (adhesive, tau = {adhesive.adhesive_shear_kinetic:.4g} Pa)")
     ax2.plot(forces, [t["cof"] for t in table], "o", label="seed 002 Table 1")
     ax2.set(xlabel="normal force [N]", ylabel="coefficient of friction", title="seed 002: CoF vs force")
     ax1.legend()
@@ -251,9 +258,11 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
         + ", ".join(f"{n} = {v:.4g}" for n, v in zip(result.names, result.fitted, strict=True))
         + f" (the rest from the S1 fit, inclination 30 deg); objective {result.objective_start:.3g} -> "
         f"{result.objective:.3g}. CoF: rubber friction, K = {rubber_k:g} (seed 002's fit), summed over the "
-        f"contact's per-node limits (rubber_normalize = {result.config.rubber_normalize}).\n\n"
+        f"contact's per-node limits (rubber_normalize = {result.config.rubber_normalize}); CoF adhesive: the "
+        f"`adhesive` law on the same contact, tau A / F_n with tau = {adhesive.adhesive_shear_kinetic:.4g} Pa "
+        "(seed 002's K over its C in A = C N^(2/3)), the law the sliding section below uses.\n\n"
         + markdown_table(["depth [mm]", "F_n [N]", "area meas. [mm^2]", "area model", "error", "CoF meas.",
-                          "CoF model", "error", "model delta at F_n [mm]"], out_rows)
+                          "CoF rubber", "error", "CoF adhesive", "error", "model delta at F_n [mm]"], out_rows)
     )
     return text, path
 
@@ -340,7 +349,8 @@ MODEL_NOTES = """
   densification doing the rest), so these are effective parameters of an independent-column model, not
   tissue moduli. Seed 002's CoF: with F = K N^(2/3) and K = 1.06 the CoF at 0.12 N is 2.15 against the
   measured 2.46 (-12.6 %) whatever the contact model, because seed 002's own fit misses that point by
-  that much; the per-node rubber law with `rubber_normalize` reproduces K N^(2/3) exactly.
+  that much; the per-node rubber law with `rubber_normalize` reproduces K N^(2/3) exactly. The adhesive
+  law's CoF follows the model's area instead of N^(2/3), so its error tracks the area column's.
 - **In the solvers.** The `bundle` tier is the calibrated finger: the tissue law per node (f = k_n c /
   (1 - c/l0)^q with its stored energy), the bulk compliance in series (stage depth -> pad depth by
   `tissue.local_depth`, as in the calibration's forward model; the facade's depth limit is the stage
@@ -349,8 +359,9 @@ MODEL_NOTES = """
   the torsional roll theta_eff = theta + c_roll M_roll from the previous step's tangential force (see the
   sliding section below). Cost: about 0.7 ms per step at the default 0.25 mm spacing through seed 001's
   sliding scene (the bulk solve and the bundle rebuilds while theta_eff moves), so the node is not real
-  time on this path above about 1 kHz; the default hemisphere's step is unchanged. Not yet: the
-  `lumped`, `surface` and `seed` tiers. The normal-loading results
+  time on this path above about 1 kHz; the default hemisphere's step is unchanged. The `lumped`,
+  `surface` and `seed` tiers do not implement the fingerpad (nor the tissue law) and refuse
+  `shape = fingerpad` with a ConfigError naming the `bundle` tier (`tiers.check_support`). The normal-loading results
   above come from the calibration's forward model (`calibration.NormalResponse`: bundle geometry +
   tissue law + bulk compliance, exact for independent cantilevers under normal load; the bundle tier's
   press gives the same stage depth at a force, test_bundle_fingerpad.py).

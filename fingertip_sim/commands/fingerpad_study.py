@@ -1,12 +1,13 @@
 """`fingertip-sim fingerpad-study`: seed 001's sliding protocol on the calibrated fingerpad (bundle tier).
 
-Fits the torsional roll compliance to the measured 0 and 45 degree area changes (or takes
-``--roll-compliance``), then predicts: the contact-area change from onset to steady sliding, radial
-and ulnar, at 0, 15, 30 and 45 deg (1 N, 20 mm/s, force control); the static and dynamic CoF against
-normal force (0.5, 1, 1.5 N) and rotation angle; the stick ratio against tangential force beside
-Mindlin's curve and a linear fall. Writes the figures to ``DOCS/figures/``, the section "Sliding" of
-``DOCS/fingerpad.md`` (between markers, so ``calibrate --predict`` keeps it) and, with ``--write-params``,
-the fitted roll compliance and the sliding settings into the parameter file.
+Fits the torsional roll compliance and the shear-induced area reduction together to the measured 0 and
+45 degree area changes (or takes ``--roll-compliance`` / ``--shear-area-reduction``), then predicts:
+the contact-area change from onset to steady sliding, radial and ulnar, at 0, 15, 30 and 45 deg (1 N,
+20 mm/s, force control); the static and dynamic CoF against normal force (0.5, 1, 1.5 N) and rotation
+angle; the stick ratio against tangential force beside Mindlin's curve and a linear fall. Writes the
+figures to ``DOCS/figures/``, the section "Sliding" of ``DOCS/fingerpad.md`` (between markers, so
+``calibrate --predict`` keeps it) and, with ``--write-params``, the fitted roll compliance, beta and the
+sliding settings into the parameter file.
 """
 
 from __future__ import annotations
@@ -41,7 +42,12 @@ def register(sub: Any) -> None:
     p.add_argument("--dt", type=float, default=1.0e-3, help="physics step [s]")
     p.add_argument("--roll-compliance", type=float, default=None,
                    help="torsional compliance [rad/(N m)]; default: fitted to the 0 and 45 deg area changes")
-    p.add_argument("--roll-bounds", default="0.1,100", help="search range of the roll fit [rad/(N m)]")
+    p.add_argument("--roll-bounds", default="0.1,300", help="search range of the roll fit [rad/(N m)]")
+    p.add_argument("--shear-area-reduction", type=float, default=None,
+                   help="beta of the per-node area a (1 - beta (u/l0)^2); default: fitted with the roll")
+    p.add_argument("--beta-bounds", default="0,2", help="search range of beta")
+    p.add_argument("--friction", default="adhesive", choices=("adhesive", "rubber", "coulomb"),
+                   help="friction law of the sliding runs (adhesive: tau A, seed 002's tau)")
     p.add_argument("--forces", default=",".join(f"{f:g}" for f in FORCES), help="normal forces of the CoF study [N]")
     p.add_argument("--angles", default=",".join(f"{a:g}" for a in ANGLES), help="rotation angles [deg]")
     p.add_argument("--write-params", action="store_true", help="add the fitted roll and sliding settings to --params")
@@ -53,14 +59,22 @@ def _floats(text: str) -> tuple[float, ...]:
     return tuple(float(t) for t in text.split(",") if t.strip())
 
 
-def sliding_config(params: Path, node_spacing: float) -> FingertipConfig:
-    """The calibrated pad with the sliding settings: rubber friction (seed 002's K unless the file sets one),
-    the densifying shear column."""
+def sliding_config(params: Path, node_spacing: float, friction: str = "adhesive") -> FingertipConfig:
+    """The calibrated pad with the sliding settings: ``friction`` (its parameters from the file, else the
+    defaults: seed 002's tau = 1.06/180 N/mm^2 or K = 1.06), the densifying shear column."""
     base = cal.read_ros_yaml(params, FingertipConfig(shape="fingerpad", tier="bundle"))
-    changes: dict[str, Any] = {"node_spacing": node_spacing, "tier": "bundle", "tissue_shear": "densifying"}
-    if base.friction_law == "coulomb" and "friction_law" not in params.read_text():
-        changes.update(friction_law="rubber")
+    changes: dict[str, Any] = {"node_spacing": node_spacing, "tier": "bundle", "tissue_shear": "densifying",
+                               "friction_law": friction}
     return replace_validated(base, **changes)  # type: ignore[no-any-return]
+
+
+def checked_table(name: str, headers: list[str], rows: list[list[object]], model_columns: tuple[int, ...]) -> str:
+    """``markdown_table``, refusing a table without rows or whose model columns are all empty ("—")."""
+    if not rows:
+        raise RuntimeError(f"the {name} table has no rows")
+    if all(str(r[c]) == "—" for r in rows for c in model_columns):
+        raise RuntimeError(f"the {name} table has rows but no model values (columns {model_columns})")
+    return markdown_table(headers, rows)
 
 
 def area_figure(results: list[fs.SlideResult], measured: dict[tuple[str, float], float], path: Path) -> Path:
@@ -129,25 +143,42 @@ def write_section(docs: Path, text: str) -> Path:
     return path
 
 
+def _pct(x: float) -> str:
+    return f"{100 * x:+.1f} %"
+
+
 def run(args: argparse.Namespace) -> int:
     say = (lambda *_: None) if args.quiet else print
     started = time.time()
-    config = sliding_config(args.params, args.node_spacing)
+    config = sliding_config(args.params, args.node_spacing, args.friction)
     measured = fs.measured_area_change(args.reference / "seed001_sliding_area_change.csv")
     used = {k: v for k, v in measured.items() if k[1] not in HELD_OUT}
-    if args.roll_compliance is None:
+    roll, beta = args.roll_compliance, args.shear_area_reduction
+    if roll is None:
         lo, hi = _floats(args.roll_bounds)
-        roll, err = fs.fit_roll(config, used, bounds=(lo, hi),
-                                progress=lambda c, e: say(f"  roll_compliance = {c:.4g} rad/(N m): sq. error {e:.4g}"))
-        how = (f"fitted to the measured 0 and 45 deg area changes (bounded scalar search in [{lo:g}, {hi:g}]); "
-               f"sum of squared errors {err:.3g}")
+        b_lo, b_hi = _floats(args.beta_bounds)
+        if beta is not None:
+            config = replace_validated(config, shear_area_reduction=beta)
+        fit = fs.fit_sliding(config, used, roll_bounds=(lo, hi), beta_bounds=None if beta is not None else (b_lo, b_hi),
+                             progress=lambda c, b, e: say(f"  roll_compliance = {c:.4g} rad/(N m), beta = {b:.4g}: "
+                                                          f"sq. error {e:.4g}"))
+        roll, beta = fit.roll_compliance, fit.shear_area_reduction
+        what = "roll_compliance" if args.shear_area_reduction is not None else "roll_compliance and beta together"
+        how = (f"{what} fitted to the measured 0 and 45 deg area changes only (bounded Nelder-Mead, roll in "
+               f"[{lo:g}, {hi:g}] rad/(N m), beta in [{b_lo:g}, {b_hi:g}]; {fit.evaluations} evaluations of the "
+               f"four runs); sum of squared errors {fit.error:.3g}")
     else:
-        roll, how = args.roll_compliance, "given on the command line"
-    config = replace_validated(config, roll_compliance=roll)
-    say(f"roll_compliance = {roll:.4g} rad/(N m) ({how})")
+        beta = config.shear_area_reduction if beta is None else beta
+        how = "given on the command line"
+    config = replace_validated(config, roll_compliance=roll, shear_area_reduction=beta)
+    say(f"roll_compliance = {roll:.4g} rad/(N m), shear_area_reduction = {beta:.4g} ({how})")
     angles = _floats(args.angles)
     forces = _floats(args.forces)
-    results = fs.sweep(config, angles, forces, dt=args.dt, progress=say)
+    # the area-change table is at seed 001's 1 N whatever the CoF study's forces
+    run_forces = tuple(sorted(set(forces) | {1.0}))
+    results = fs.sweep(config, angles, run_forces, dt=args.dt, progress=say)
+    roll_only = {(r.direction, r.theta_deg): r for r in
+                 fs.sweep(replace_validated(config, shear_area_reduction=0.0), angles, (1.0,), dt=args.dt)}
     figs = args.docs / "figures"
     p_area = area_figure(results, measured, figs / "fingerpad_sliding_area.png")
     p_cof = cof_figure(results, cal.seed002_rows(args.reference / "seed002_table1.csv"), figs / "fingerpad_cof.png")
@@ -159,26 +190,67 @@ def run(args: argparse.Namespace) -> int:
         half.append(f"{float(np.interp(0.5, q, st)):.2f} ({r.theta_deg:g} deg)")
 
     one = {(r.direction, r.theta_deg): r for r in results if r.force == 1.0}
-    rows = []
+    rows: list[list[object]] = []
     for deg in angles:
-        cells: list[object] = [f"{deg:g}", "**predicted**" if deg in HELD_OUT else "roll fitted here"]
+        cells: list[object] = [f"{deg:g}", "**predicted**" if deg in HELD_OUT else "fitted here"]
         for d in ("radial", "ulnar"):
-            hit = one.get((d, deg))
             m = measured.get((d, deg))
-            cells += [f"{100 * hit.area_change:+.1f} %" if hit else "—",
-                      "held out" if deg in HELD_OUT else (f"{100 * m:+.1f} %" if m is not None else "—")]
-        cells += [f"{one[('radial', deg)].area_onset * 1e6:.1f}" if ("radial", deg) in one else "—"]
+            cells += [_pct(one[(d, deg)].area_change), _pct(roll_only[(d, deg)].area_change),
+                      "held out" if deg in HELD_OUT else (_pct(m) if m is not None else "—")]
+        cells += [f"{one[('radial', deg)].area_onset * 1e6:.1f}"]
         rows.append(cells)
-    area_table = markdown_table(["rotation [deg]", "", "radial model", "radial meas.", "ulnar model", "ulnar meas.",
-                                 "onset area model [mm^2]"], rows)
-    cof_rows = [[f"{r.force:g}", f"{r.theta_deg:g}", r.direction, f"{r.static_cof:.3f}", f"{r.dynamic_cof:.3f}"]
-                for r in sorted(results, key=lambda r: (r.direction, r.theta_deg, r.force))]
-    cof_table = markdown_table(["F_n [N]", "rotation [deg]", "direction", "static CoF", "dynamic CoF"], cof_rows)
+    area_table = checked_table(
+        "area-change", ["rotation [deg]", "status", "radial model", "radial, roll only", "radial meas.", "ulnar model",
+                        "ulnar, roll only", "ulnar meas.", "onset area model [mm^2]"], rows, (2, 5))
+    by_force = {(r.direction, r.theta_deg, r.force): r for r in results}
+    force_rows: list[list[object]] = [
+        [f"{deg:g}", *(_pct(by_force[(d, deg, f)].area_change) for d in ("radial", "ulnar") for f in run_forces)]
+        for deg in angles]
+    force_table = checked_table(
+        "area change by force", ["rotation [deg]", *(f"{d} {f:g} N" for d in ("radial", "ulnar") for f in run_forces)],
+        force_rows, tuple(range(1, 1 + 2 * len(run_forces))))
+    cof_rows: list[list[object]] = [
+        [f"{r.force:g}", f"{r.theta_deg:g}", r.direction, f"{r.static_cof:.3f}", f"{r.dynamic_cof:.3f}"]
+        for r in sorted(results, key=lambda r: (r.direction, r.theta_deg, r.force)) if r.force in forces]
+    cof_table = checked_table("CoF", ["F_n [N]", "rotation [deg]", "direction", "static CoF", "dynamic CoF"],
+                              cof_rows, (3, 4))
     signs = {(r.direction, r.theta_deg): ("shrinks" if r.area_change < -0.005 else "grows" if r.area_change > 0.005
                                           else "about unchanged") for r in results if r.force == 1.0}
     pattern = "; ".join(f"{d} {deg:g} deg: {s}" for (d, deg), s in sorted(signs.items()))
+    expected = {("radial", a): "shrinks" for a in angles} | {
+        ("ulnar", 0.0): "shrinks", ("ulnar", 15.0): "about unchanged", ("ulnar", 30.0): "grows",
+        ("ulnar", 45.0): "grows"}
+    misses = [f"{d} {deg:g} deg {signs[(d, deg)]} (seed 001: {expected[(d, deg)]})" for (d, deg) in sorted(signs)
+              if (d, deg) in expected and signs[(d, deg)] != expected[(d, deg)]]
+    sign_note = ("matches seed 001's qualitative pattern at every angle" if not misses
+                 else "differs from seed 001's qualitative pattern at: " + "; ".join(misses))
     cmd = (f"fingertip-sim fingerpad-study --params {args.params} --node-spacing {args.node_spacing:g}"
-           + (f" --roll-compliance {args.roll_compliance:g}" if args.roll_compliance is not None else ""))
+           + (f" --friction {args.friction}" if args.friction != "adhesive" else "")
+           + (f" --roll-compliance {args.roll_compliance:g}" if args.roll_compliance is not None else "")
+           + (f" --shear-area-reduction {args.shear_area_reduction:g}" if args.shear_area_reduction is not None
+              else ""))
+    dyn = {(r.direction, r.theta_deg, r.force): r.dynamic_cof for r in results}
+    cof_lines = []
+    for d in ("radial", "ulnar"):
+        if (d, angles[0], 1.0) in dyn and (d, angles[-1], 1.0) in dyn:
+            cof_lines.append(f"{d} {dyn[(d, angles[0], 1.0)]:.2f} at {angles[0]:g} deg -> "
+                             f"{dyn[(d, angles[-1], 1.0)]:.2f} at {angles[-1]:g} deg")
+    radial_higher = sum(dyn[("radial", a, f)] > dyn[("ulnar", a, f)] for a in angles for f in run_forces
+                        if ("ulnar", a, f) in dyn and ("radial", a, f) in dyn)
+    n_pairs = sum(1 for a in angles for f in run_forces if ("ulnar", a, f) in dyn and ("radial", a, f) in dyn)
+    over = [r.static_cof / r.dynamic_cof - 1.0 for r in results]
+    n_above = sum(1 for v in over if v > 0.005)
+    n_below = sum(1 for v in over if v < -0.005)
+    split_text = (f"static CoF is above the dynamic one by more than 0.5 % in {n_above} of {len(over)} runs (at most "
+                  f"{100 * max(over):+.1f} %) and below it in {n_below} (down to {100 * min(over):+.1f} %)")
+    if config.friction_law == "adhesive":
+        law = (f"`adhesive` (limit tau A per node, tau_k = {config.adhesive_shear_kinetic:.4g} Pa, tau_s = "
+               f"{config.adhesive_shear_static:.4g} Pa: seed 002's F = 1.06 N^(2/3) over its A = 180 N^(2/3) mm^2 "
+               f"unless the parameter file sets them)")
+    elif config.friction_law == "rubber":
+        law = f"`rubber` (K = {config.rubber_k:g}, seed 002)"
+    else:
+        law = f"`coulomb` (mu_s = {config.mu_static:g}, mu_k = {config.mu_kinetic:g})"
     text = f"""## Sliding (seed 001's protocol): area change, CoF, stick ratio
 
 Produced by `{cmd}` ({time.time() - started:.0f} s; `fingertip_sim/fingerpad_study.py`): each value is one
@@ -187,16 +259,25 @@ Produced by `{cmd}` ({time.time() - started:.0f} s; `fingertip_sim/fingerpad_stu
 moves the finger; **+x is the finger's radial side**, so *radial* sliding is the finger moving toward its
 radial side over the plate (velocity > 0, friction on the finger toward -x) and *ulnar* the reverse.
 Area change: onset (the last step before the slide) to steady sliding (mean over the last 30 % of the
-stroke). Settings on top of `{args.params}`: node spacing {args.node_spacing * 1e3:g} mm,
-friction `{config.friction_law}` (K = {config.rubber_k:g}, seed 002), `tissue_shear = densifying`,
-roll_compliance = {roll:.4g} rad/(N m) ({how}). The model's theta_eff = theta + c_roll M_roll uses the
-previous step's tangential force (a one-step lag).
+stroke). Settings on top of `{args.params}`: node spacing {args.node_spacing * 1e3:g} mm, friction {law},
+`tissue_shear = densifying`, roll_compliance = {roll:.4g} rad/(N m) and shear_area_reduction beta = {beta:.4g}
+({how}). The model's theta_eff = theta + c_roll M_roll uses the previous step's tangential force (a one-step lag).
 
 ### Contact-area change from onset to steady sliding (1 N, 20 mm/s)
 
-{area_table}
-Sign pattern of the model: {pattern}.
+Two mechanisms: the torsional roll (the contact set changes with theta_eff) and the shear-induced
+area reduction of each node, a (1 - beta (u / l0)^2) (u its column's tangential displacement, l0 its
+length; for equal columns A0 - alpha F_t^2, the law Sahli et al. 2018 measured, cited by seed 001).
+"roll only" is the same run with beta = 0.
 
+{area_table}
+Sign pattern of the model: {pattern}. It {sign_note}.
+
+At every normal force of the CoF study (model only; seed 001's text: at 30 and 45 deg ulnar sliding
+grows the area under all three forces; at 15 deg it stays almost constant at 0.5 and 1 N and falls
+by about 3 % at 1.5 N):
+
+{force_table}
 ![area change](figures/{p_area.name})
 
 ### Static and dynamic CoF
@@ -211,38 +292,46 @@ Static: the peak of |F_t|/F_n up to gross slip; dynamic: its mean in steady slid
 The stick-to-slip transition of the 1 N radial runs at 0 and 45 deg: the area share of sticking nodes
 against the tangential force over its sliding value, beside Mindlin's sphere (c/a)^2 = (1 - Q/(mu P))^(2/3)
 and the near-linear fall André et al. (2011) measured on fingers (DESIGN.md section 4). At Q/(mu P) = 0.5
-the model's stick ratio is {", ".join(half)}, against 0.63 (Mindlin) and 0.5 (linear): the model's contact
-stays stuck longer than either (its stick ratio is convex in Q: most of the contact slips only close to
-gross slip).
+the model's stick ratio is {", ".join(half)}, against 0.63 (Mindlin) and 0.5 (linear).
 
 ![stick ratio](figures/{p_stick.name})
 
 ### What this does and does not show
 
-- The roll is the only mechanism here that changes the area under sliding (independent columns, force
-  control): a tangential load rolls the finger (radial sliding toward larger theta, a more curved and
-  stiffer section: the area shrinks; ulnar sliding back toward the palm: it grows once theta > 0). At
-  0 deg R_f(theta) is symmetric, so the roll changes the area only at second order and the same way in
-  both directions; the model's 0 deg change is therefore small against the measured one when the roll is
-  fitted to both angles at once. Seed 001 also reports shrinkage at 0 deg that other studies attribute
-  to the skin's own response to shear, which these columns do not have.
-- The 15 and 30 deg rows are the model's predictions with parameters fitted without them; seed 001 states
-  qualitatively that ulnar sliding leaves the area about unchanged at 15 deg: compare the row above.
-- CoF: the normalised rubber law makes the total sliding force K N^(2/3) whatever the contact, so the CoF
-  falls with load as K N^(-1/3) and depends on the angle only through the roll's transient (the small
-  spread of the table); the rubber law has no static/kinetic split, so static and dynamic CoF differ only
-  by the overshoot of the transition. A CoF falling with the angle, as seed 001 measured, is not produced.
+- Area change. The roll changes the contact set (radial sliding rolls toward larger theta, a more curved
+  and stiffer section: the area shrinks; ulnar sliding rolls back toward the palm: it grows once
+  theta > 0); at 0 deg R_f(theta) is symmetric, so the roll acts only at second order there (the "roll
+  only" columns). The shear-induced reduction shrinks the area in both directions, more where the
+  columns are soft (at 0 deg the palmar tissue; at 45 deg the stiffer side of the section shears less),
+  which is what lets one beta carry most of the measured 0 deg shrinkage while the 45 deg values stay
+  dominated by the roll. Both parameters were fitted to the four measured 0 and 45 deg values at once,
+  so the 0 and 45 deg rows are a fit, not a test; the 15 and 30 deg rows are predictions.
+- CoF. With the adhesive law the sliding friction is tau times the contact area, so the CoF falls with
+  load wherever the area grows more slowly than the load (here A ~ F_n^0.2-0.33) and with the angle
+  because the stiffer orientation has a smaller area at the same load (dynamic CoF at 1 N:
+  {"; ".join(cof_lines)}), as seed 001 reports. Not reproduced: seed 001's radial CoF above the ulnar one
+  (the model's radial CoF is higher in {radial_higher} of {n_pairs} angle-force pairs: the roll shrinks the
+  radial contact, and with it the friction); the magnitude (tau comes from seed 002's finger, whose
+  area at 1 N is 180 mm^2 against this pad's {one[('radial', angles[0])].area_onset * 1e6:.0f} mm^2 at
+  {angles[0]:g} deg; seed 001's CoF values are given only in its Fig. 3.3, not in this repository); and seed
+  001's static CoF above the dynamic one: here the {split_text}, differences that come from the
+  roll (the contact keeps changing after gross slip), not from a static strength. The adhesive law has a
+  static shear strength tau_s (`adhesive_shear_static`, tested in test/model/test_friction_adhesive.py),
+  but no source in this repository gives its value for a finger, so it is left equal to tau_k.
+- The friction limits use each node's own area, not the shear-reduced one: the reduction changes the
+  reported (apparent) area only, not the forces or the stick ratio.
 """
     out = write_section(args.docs, text)
     if args.write_params:
         header = "\n".join(line[2:] if line.startswith("# ") else line.lstrip("#")
                            for line in args.params.read_text().splitlines()
                            if line.startswith("#") and not line.startswith("# Sliding (fingertip-sim"))
-        header += (f"\nSliding (fingertip-sim fingerpad-study): roll_compliance {how}; friction_law "
-                   f"{config.friction_law}, tissue_shear densifying.")
+        header += (f"\nSliding (fingertip-sim fingerpad-study): roll_compliance {roll:.4g}, shear_area_reduction "
+                   f"{beta:.4g}: {how}; friction_law {config.friction_law}, tissue_shear densifying.")
         keep = replace_validated(config, node_spacing=FingertipConfig().node_spacing)
         cal.write_ros_yaml(keep, args.params, header,
-                           always=("shape", "tier", "roll_compliance", "friction_law", "tissue_shear"))
+                           always=("shape", "tier", "roll_compliance", "shear_area_reduction", "friction_law",
+                                   "tissue_shear"))
         say(f"wrote {args.params}")
     print(area_table)
     print(pattern)
