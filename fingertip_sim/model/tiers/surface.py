@@ -372,13 +372,18 @@ class SurfaceSolver:
         self._no_contact = np.zeros(len(BATCH_COLUMNS))
         pack_state(no_contact_state(), self._no_contact)
         self._views: tuple[int, NodeArrays] | None = None
+        # The fast path meshes the whole bundle here, not at first contact: a one-time cost (~80 ms at 5000
+        # cantilevers) that would otherwise land in one step of a real-time loop.
         self._membrane: PrefixMembrane | None = None
+        if not self.reference:
+            self._membrane = PrefixMembrane(self.surface.mesh, bundle.order, lame)
         # The system of the current contact set and dt (``_build_system``): A, K, C off-diagonal blocks in a
         # compact block-CSR of the first n nodes, their diagonal blocks, and A's (+ dt c I) eigen-decomposition.
         self._sys_key: tuple[int, float] | None = None
         self._cptr = np.zeros(size + 1, dtype=np.int32)
-        self._ccol = np.zeros(0, dtype=np.int32)
-        self._ofd = np.zeros((3, 0, 4))
+        nnz = 0 if self._membrane is None else self._membrane.idx.size
+        self._ccol = np.zeros(nnz, dtype=np.int32)
+        self._ofd = np.zeros((3, nnz, 4))
         self._dg = np.zeros((3, size, 4))
         self._eig = np.zeros((size, 4))
         self.reset()
@@ -475,12 +480,12 @@ class SurfaceSolver:
         """Steps from row k while the contact set stays the first n nodes; returns the next row to do."""
         if self._sys_key != (n, dt):
             s = self.surface
-            if self._membrane is None:  # built on first contact
+            if self._membrane is None:
                 self._membrane = PrefixMembrane(s.mesh, s.bundle.order, s.lame)
-                nnz = self._membrane.idx.size
-                self._ccol = np.zeros(nnz, dtype=np.int32)
-                self._ofd = np.zeros((3, nnz, 4))
             mem = self._membrane
+            if self._ccol.size != mem.idx.size:
+                self._ccol = np.zeros(mem.idx.size, dtype=np.int32)
+                self._ofd = np.zeros((3, mem.idx.size, 4))
             mem.assemble(n)
             _build_system(
                 n, dt, self._nodes, s.friction.viscous, mem.ptr, mem.idx, mem.kb, mem.cb,
@@ -1186,7 +1191,24 @@ def gauss_seidel(
     best = np.inf
     for sweep in range(max_sweeps):
         x[:] = vf
-        change = _sweep(cptr, ccol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
+        change = _sweep(
+            cptr,
+            ccol,
+            oa,
+            diag,
+            eig,
+            b,
+            v,
+            limit,
+            f_kinetic,
+            visc,
+            k_c,
+            e0,
+            dt,
+            rubber,
+            friction,
+            stuck,
+        )
         if change <= tol:
             return sweep + 1
         if m == 0:
