@@ -27,7 +27,7 @@ needs_reference = pytest.mark.skipif(not (REFERENCE / "seed001_sliding_area_chan
 def config() -> FingertipConfig:
     base = cal.read_ros_yaml(ROOT / "config" / "human_index.yaml", FingertipConfig(shape="fingerpad", tier="bundle"))
     return replace_validated(base, node_spacing=1.0e-3, friction_law="rubber", rubber_k=1.06,  # type: ignore[no-any-return]
-                             tissue_shear="densifying", roll_compliance=5.0)
+                             tissue_shear="densifying", roll_compliance=5.0, shear_area_reduction=0.0)
 
 
 @pytest.fixture(scope="module")

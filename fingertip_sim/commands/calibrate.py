@@ -260,7 +260,13 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
         f"{result.objective:.3g}. CoF: rubber friction, K = {rubber_k:g} (seed 002's fit), summed over the "
         f"contact's per-node limits (rubber_normalize = {result.config.rubber_normalize}); CoF adhesive: the "
         f"`adhesive` law on the same contact, tau A / F_n with tau = {adhesive.adhesive_shear_kinetic:.4g} Pa "
-        "(seed 002's K over its C in A = C N^(2/3)), the law the sliding section below uses.\n\n"
+        "(seed 002's K over its C in A = C N^(2/3)), the law the sliding section below uses. Even with the "
+        "measured areas, tau A / F_n is "
+        + ", ".join(f"{100 * (adhesive.adhesive_shear_kinetic * t['area'] / t['force'] / t['cof'] - 1):+.1f} %"
+                    for t in table)
+        + " off the measured CoF (in the order of the rows): seed 002's friction grows faster than its area "
+        "at the higher loads, so the adhesive law misses its CoF by more than 10 % there, where the rubber law "
+        "(fitted by seed 002 to these points) does not.\n\n"
         + markdown_table(["depth [mm]", "F_n [N]", "area meas. [mm^2]", "area model", "error", "CoF meas.",
                           "CoF rubber", "error", "CoF adhesive", "error", "model delta at F_n [mm]"], out_rows)
     )
@@ -350,7 +356,8 @@ MODEL_NOTES = """
   tissue moduli. Seed 002's CoF: with F = K N^(2/3) and K = 1.06 the CoF at 0.12 N is 2.15 against the
   measured 2.46 (-12.6 %) whatever the contact model, because seed 002's own fit misses that point by
   that much; the per-node rubber law with `rubber_normalize` reproduces K N^(2/3) exactly. The adhesive
-  law's CoF follows the model's area instead of N^(2/3), so its error tracks the area column's.
+  law (tau A) gives a CoF that falls with the rotation angle, which the rubber law cannot (sliding
+  section below), at the price of the seed 002 misses above.
 - **In the solvers.** The `bundle` tier is the calibrated finger: the tissue law per node (f = k_n c /
   (1 - c/l0)^q with its stored energy), the bulk compliance in series (stage depth -> pad depth by
   `tissue.local_depth`, as in the calibration's forward model; the facade's depth limit is the stage

@@ -24,7 +24,8 @@ PARAMS = Path(__file__).resolve().parents[2] / "config" / "human_index.yaml"
 
 def pad(**kw: object) -> FingertipConfig:
     base = cal.read_ros_yaml(PARAMS, FingertipConfig(shape="fingerpad", tier="bundle"))
-    changes: dict[str, object] = {"node_spacing": 1.0e-3, "roll_compliance": 0.0, "friction_law": "coulomb"}
+    changes: dict[str, object] = {"node_spacing": 1.0e-3, "roll_compliance": 0.0, "friction_law": "coulomb",
+                                  "shear_area_reduction": 0.0}
     changes.update(kw)
     return replace_validated(base, **changes)  # type: ignore[no-any-return, arg-type]
 
@@ -129,3 +130,17 @@ def test_roll_lifts_the_trailing_edge_and_sets_the_sign_of_the_area_change() -> 
 def test_default_hemisphere_keeps_the_kernel_step() -> None:
     ft = Fingertip(FingertipConfig(tier="bundle"))
     assert ft.solver.step == ft.solver.kernel_step  # type: ignore[attr-defined]
+
+
+def test_preset_slides_with_adhesive_friction_and_the_shear_reduced_area() -> None:
+    """config/human_index.yaml as committed: adhesive tau A, the fitted roll and beta."""
+    base = cal.read_ros_yaml(PARAMS, FingertipConfig(shape="fingerpad", tier="bundle"))
+    assert base.friction_law == "adhesive" and base.shear_area_reduction > 0.0 and base.roll_compliance > 0.0
+    ft = Fingertip(replace_validated(base, node_spacing=1.0e-3))
+    s0 = ft.step(StageInput(depth=2.0e-3), DT)
+    assert s0.contact_area == pytest.approx(float(s0.nodes.area.sum()), rel=1e-12)  # no shear, no reduction
+    for k in range(1, 400):
+        s = ft.step(StageInput(depth=2.0e-3, x=5e-5 * k), DT)
+    nominal = float(s.nodes.area.sum())
+    assert s.contact_area < nominal
+    assert abs(float(s.force[0])) == pytest.approx(base.adhesive_shear_kinetic * nominal, rel=1e-9)  # gross slip
