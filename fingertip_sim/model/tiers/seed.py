@@ -18,8 +18,17 @@ M^-1 C and M^-1 K give the fastest overdamped and oscillatory modes; the constra
 the cantilever-only rigid mode is undamped, where the tableau's |R(i y)| only slightly exceeds 1 and
 a per-step growth of 1e-9 is tolerated). ``max_stable_dt`` reports the bound for the current contact;
 ``config.seed_dt_policy`` chooses to sub-step a longer dt (default) or to refuse it with an error
-naming the largest stable dt. The whole step, all sub-steps and stick/slip updates, runs in one numba
-kernel.
+naming the largest stable dt and the mode that sets it. The whole step, all sub-steps and stick/slip
+updates, runs in one numba kernel.
+
+Energy, consistent with these equations of motion: the state reports the elastic energy (normal springs,
+cantilevers + membrane 1/2 u^T K u, rubber contact springs), the nodes' kinetic energy and their inertial
+force sum m a, so that ``inertial_force - force`` is the base's push. Between steps the kernel integrates,
+with the RK6 weights, the stage's power -sum (K u + C w) . r' and the dissipation (kinetic friction, the
+membrane's and the friction's viscosity, the CSM multipliers' work on the stuck nodes' drift, rubber springs
+released on breaking free): ``SeedSolver.balance``, ``work``, ``dissipated``. Their balance against the
+stored energy's change is tested (test/model/test_seed_energy.py); the stability study uses ``work``, since
+the force sampled once per step aliases the undamped sub-step oscillations.
 """
 
 from __future__ import annotations
@@ -36,19 +45,40 @@ from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.friction import RUBBER
 from fingertip_sim.model.state import BoolArray, ContactState, FloatArray, StageInput, no_contact_state
 from fingertip_sim.model.tiers import register
-from fingertip_sim.model.tiers.surface import ContactSurface, _resize, check_dt, check_stage
+from fingertip_sim.model.tiers.surface import ContactMatrices, ContactSurface, _resize, check_dt, check_stage
 
 
 class UnstableStepError(ValueError):
-    """The requested dt exceeds the explicit scheme's stability bound (and sub-stepping is off or too costly)."""
+    """The requested dt exceeds the explicit scheme's stability bound (and sub-stepping is off or too costly).
 
-    def __init__(self, dt: float, max_dt: float, why: str = " (or set seed_dt_policy = 'substep')") -> None:
+    ``max_dt`` is the largest stable dt, ``cause`` the mode that sets it, ``substeps`` the sub-steps the dt
+    would need at the step's safety factor (0 when sub-stepping is off).
+    """
+
+    def __init__(
+        self,
+        dt: float,
+        max_dt: float,
+        why: str = " (or set seed_dt_policy = 'substep')",
+        *,
+        cause: str = "",
+        substeps: int = 0,
+    ) -> None:
+        set_by = f", set by {cause}" if cause else ""
         super().__init__(
             f"dt = {dt:g} s is above the seed tier's RK6 stability bound for this contact: the largest stable dt "
-            f"is {max_dt:.6g} s{why}"
+            f"is {max_dt:.6g} s{set_by}{why}"
         )
         self.dt = dt
         self.max_dt = max_dt
+        self.cause = cause
+        self.substeps = substeps
+
+
+def too_many_substeps(dt: float, max_dt: float, substeps: int, limit: int, cause: str = "") -> UnstableStepError:
+    """The error of a dt that would take ``substeps`` sub-steps, above ``limit`` (``seed_max_substeps``)."""
+    why = f"; sub-stepping it would take {substeps} sub-steps, above seed_max_substeps = {limit}"
+    return UnstableStepError(dt, max_dt, why, cause=cause, substeps=substeps)
 
 
 # Butcher (1964), 6th order, 7 stages.
@@ -135,8 +165,16 @@ def _accelerations(
     w: FloatArray,
     out_a: FloatArray,
     out_f: FloatArray,
+    power: FloatArray,
 ) -> None:
+    """Accelerations and friction of every node at (t, p, v), and the powers the energy balance integrates:
+    power[0] the stage's work rate -sum (K u + C w) . r', [1] the kinetic friction's dissipation, [2] the
+    viscous one (membrane w^T C w and viscous friction c A |v|^2), [3] the CSM multipliers' -f . v."""
     n = p.shape[0]
+    power[0] = 0.0
+    power[1] = 0.0
+    power[2] = 0.0
+    power[3] = 0.0
     for i in range(n):
         for q in range(2):
             u[2 * i + q] = p[i, q] - (root0[i, q] + rate[i, q] * t)
@@ -144,27 +182,35 @@ def _accelerations(
     for i in range(n):
         for q in range(2):
             row = 2 * i + q
-            acc = 0.0
+            f_el = 0.0
             for j in range(k_ptr[row], k_ptr[row + 1]):
-                acc -= k_val[j] * u[k_idx[j]]
+                f_el += k_val[j] * u[k_idx[j]]
+            f_visc = 0.0
             for j in range(c_ptr[row], c_ptr[row + 1]):
-                acc -= c_val[j] * w[c_idx[j]]
-            # acc is the elastic + viscous force on this DOF
+                f_visc += c_val[j] * w[c_idx[j]]
+            acc = -f_el - f_visc  # the elastic + viscous force on this DOF
+            power[0] -= (f_el + f_visc) * rate[i, q]
+            power[2] += f_visc * w[row]
             if stuck[i]:
                 if rubber:
+                    # conservative: the contact spring's energy is part of the stored energy
                     f = -k_c[i] * (p[i, q] - anchor[i, q])
                     out_f[i, q] = f
                     out_a[i, q] = (acc + f) / mass[i]
                 else:
                     a = -2.0 * omega * v[i, q] - omega * omega * (p[i, q] - anchor[i, q])
                     out_a[i, q] = a
-                    out_f[i, q] = mass[i] * a - acc
+                    f = mass[i] * a - acc
+                    out_f[i, q] = f
+                    power[3] -= f * v[i, q]
             else:
                 # Against the stage velocity once the node slides faster than v_floor (the RK scheme then
                 # integrates the friction's lateral damping f_k / (m |v|), which the stability bound
                 # covers); a node that has only just broken free keeps its frozen direction.
                 speed = math.hypot(v[i, 0], v[i, 1])
                 d = v[i, q] / speed if speed >= v_floor else direction[i, q]
+                power[1] += f_kinetic[i] * d * v[i, q]
+                power[2] += visc[i] * v[i, q] * v[i, q]
                 f = -f_kinetic[i] * d - visc[i] * v[i, q]
                 out_f[i, q] = f
                 out_a[i, q] = (acc + f) / mass[i]
@@ -200,9 +246,18 @@ def seed_steps(
     rubber: bool,
     v_floor: float,
     out_f: FloatArray,
+    balance: FloatArray,
 ) -> None:
-    """``n_sub`` RK6 steps of size h with the stick/slip update after each (state arrays updated in place)."""
+    """``n_sub`` RK6 steps of size h with the stick/slip update after each (state arrays updated in place).
+
+    ``balance`` accumulates the energy balance over the steps: [0] the stage's work, [1] the kinetic friction's
+    dissipation, [2] the viscous one, [3] the CSM multipliers' work on the stuck nodes' drift (their powers
+    integrated with the RK6 weights, i.e. RK6 on the system extended by those integrals), [4] the rubber
+    contact springs' energy released when a stuck node breaks free (its spring drops to the sliding force).
+    """
     n = p.shape[0]
+    power = np.empty(4)
+    power_sum = np.empty(4)
     kp = np.empty((7, n, 2))
     kv = np.empty((7, n, 2))
     ps = np.empty((n, 2))
@@ -213,6 +268,7 @@ def seed_steps(
     w = np.empty(2 * n)
     for step in range(n_sub):
         t0 = step * h
+        power_sum[:] = 0.0
         for s in range(7):
             for i in range(n):
                 for q in range(2):
@@ -249,7 +305,10 @@ def seed_steps(
                 w,
                 a,
                 f,
+                power,
             )
+            for r in range(4):
+                power_sum[r] += rk_b[s] * power[r]
             for i in range(n):
                 for q in range(2):
                     kp[s, i, q] = vs[i, q]
@@ -263,6 +322,8 @@ def seed_steps(
                     dv += rk_b[s] * kv[s, i, q]
                 p[i, q] += h * dp
                 v[i, q] += h * dv
+        for r in range(4):
+            balance[r] += h * power_sum[r]
         # Friction (multipliers) at the end of the step decide stick and slip (seed Eq. 7).
         _accelerations(
             t0 + h,
@@ -290,6 +351,7 @@ def seed_steps(
             w,
             a,
             out_f,
+            power,
         )
         for i in range(n):
             fx = out_f[i, 0]
@@ -300,6 +362,9 @@ def seed_steps(
                 fresh[i] = False
                 if mag > limit:
                     stuck[i] = False
+                    if rubber and k_c[i] > 0.0:
+                        # its contact spring drops from |f| to the sliding force: that energy is dissipated
+                        balance[4] += 0.5 * (mag * mag - f_kinetic[i] * f_kinetic[i]) / k_c[i]
                     # Slides against the force that held it: friction projected onto the disc.
                     direction[i, 0] = -fx / mag
                     direction[i, 1] = -fy / mag
@@ -312,10 +377,12 @@ def seed_steps(
                     fresh[i] = True
                     anchor[i, 0] = p[i, 0]
                     anchor[i, 1] = p[i, 1]
-                    if rubber:
-                        # The contact spring takes over the sliding force it carried.
-                        anchor[i, 0] = p[i, 0] - out_f[i, 0] / max(k_c[i], 1e-300)
-                        anchor[i, 1] = p[i, 1] - out_f[i, 1] / max(k_c[i], 1e-300)
+                    if rubber and k_c[i] > 0.0:
+                        # The contact spring takes over the sliding force it carried (viscous part excluded,
+                        # as in the surface tier): it pulls the node toward its anchor with -k_c (p - anchor)
+                        # = that force, and stores the energy a sliding node's spring is counted with.
+                        anchor[i, 0] = p[i, 0] + (out_f[i, 0] + visc[i] * v[i, 0]) / k_c[i]
+                        anchor[i, 1] = p[i, 1] + (out_f[i, 1] + visc[i] * v[i, 1]) / k_c[i]
                 else:
                     speed = math.hypot(v[i, 0], v[i, 1])
                     direction[i, 0] = v[i, 0] / speed
@@ -332,11 +399,18 @@ class SeedSolver:
         self.substep = config.seed_dt_policy == "substep"
         self.max_substeps = config.seed_max_substeps
         self.omega_config = config.seed_csm_omega
-        self._bound: tuple[int, float, float] | None = None  # (n, omega, h_max) for the last contact set
+        self._bound: tuple[int, float, float, str] | None = None  # (n, omega, h_max, cause), last contact set
         self.substeps = 0  # sub-steps of the last step (diagnostics, benchmarks)
         self.reset()
 
     def reset(self) -> None:
+        self._lift_off()
+        # The energy balance since the last reset (``seed_steps``): stage work, kinetic friction, viscous and
+        # CSM dissipation, rubber springs released [J]; ``work - dissipated`` is the stored energy's change.
+        self.balance = np.zeros(5)
+
+    def _lift_off(self) -> None:
+        """Forget the contact (node state, stability bound); the energy balance carries on."""
         self.p = np.zeros((0, 2))
         self.v = np.zeros((0, 2))
         self.stuck = np.zeros(0, dtype=bool)
@@ -348,35 +422,55 @@ class SeedSolver:
         self._h_max = math.inf
         self._xy = (0.0, 0.0)
 
-    def _stability(self, n: int) -> tuple[float, float]:
-        """(CSM omega, largest stable h) for the first n contact nodes; cached per contact set."""
+    @property
+    def work(self) -> float:
+        """The stage's work on the tangential motion since the last reset [J] (RK6 quadrature of its power)."""
+        return float(self.balance[0])
+
+    @property
+    def dissipated(self) -> float:
+        """Energy dissipated since the last reset [J]: friction, viscosity, CSM drift and rubber springs."""
+        return float(np.sum(self.balance[1:]))
+
+    def _stability(self, n: int) -> tuple[float, float, str]:
+        """(CSM omega, largest stable h, the mode that sets it) for the first n contact nodes; cached per set."""
         if self._bound is not None and self._bound[0] == n:
-            return self._bound[1], self._bound[2]
+            return self._bound[1], self._bound[2], self._bound[3]
         s = self.surface
+        cfg = s.config
         mats = s.matrices(n)
         inv_m = 1.0 / mats.mass
         k_max = _row_abs_max(mats.stiffness, inv_m)
         c_max = _row_abs_max(mats.damping, inv_m)
         nodes = s.bundle.order[:n]
         c_max += float(np.max(s.friction.viscous * mats.area / mats.mass[0::2], initial=0.0))
+        stiffness = f"youngs_modulus = {cfg.youngs_modulus:g} Pa, density = {cfg.density:g} kg/m^3"
         if self.rubber:
             # The contact spring at the stiffest it can be (largest limit over gamma_crit), bounded at the
             # deepest contact this set allows.
             depth = float(s.bundle.sorted_gap[min(n, s.bundle.size - 1)])
             f_s, _ = s.limits(s.normal_forces(nodes, depth), mats.area)
             k_max += float(np.max(f_s / s.friction.elastic_slip / mats.mass[0::2], initial=0.0))
+            stiffness += f", the rubber contact springs (elastic_slip = {cfg.elastic_slip:g} m)"
         omega = self.omega_config if self.omega_config > 0.0 else math.sqrt(k_max)
-        candidates: list[complex] = [complex(-omega, 0.0)]
+        candidates: list[tuple[complex, str]] = [
+            (
+                complex(-omega, 0.0),
+                f"the constraint stabilisation w = {omega:.4g} rad/s of the stuck nodes ({stiffness})",
+            )
+        ]
         disc = c_max * c_max - 4.0 * k_max
         if disc >= 0.0:
-            candidates.append(complex(-(c_max + math.sqrt(disc)) / 2.0, 0.0))
+            z = complex(-(c_max + math.sqrt(disc)) / 2.0, 0.0)
+            candidates.append((z, f"the viscous rate c/m of the lightest nodes (viscosity = {cfg.viscosity:g} Pa s)"))
         else:
-            candidates.append(complex(-c_max / 2.0, math.sqrt(-disc) / 2.0))
+            z = complex(-c_max / 2.0, math.sqrt(-disc) / 2.0)
+            candidates.append((z, f"the stiffest oscillation sqrt(k/m) ({stiffness})"))
         k_rigid = float(np.max(mats.k_t / mats.mass[0::2], initial=0.0))
-        candidates.append(complex(0.0, math.sqrt(k_rigid)))
-        h_max = min(stable_step(z) for z in candidates)
-        self._bound = (n, omega, h_max)
-        return omega, h_max
+        candidates.append((complex(0.0, math.sqrt(k_rigid)), f"the undamped cantilever mode sqrt(k_t/m) ({stiffness})"))
+        h_max, cause = min((stable_step(z), why) for z, why in candidates)
+        self._bound = (n, omega, h_max, cause)
+        return omega, h_max, cause
 
     def max_stable_dt(self) -> float | None:
         if self._last_n == 0:
@@ -389,9 +483,10 @@ class SeedSolver:
         check_stage(stage, s.bundle)
         n = s.bundle.n_in_contact(stage.depth)
         if n == 0:
-            self.reset()
+            self._lift_off()
+            self._xy = (stage.x, stage.y)  # the base's speed at touch-down comes from where it was
             return no_contact_state()
-        omega, h_struct = self._stability(n)
+        omega, h_struct, cause = self._stability(n)
         mats = s.matrices(n)
         nodes = s.bundle.order[:n]
         fn = s.normal_forces(nodes, stage.depth)
@@ -404,19 +499,23 @@ class SeedSolver:
         m_node = mats.mass[0::2]
         sliding = np.arange(n) if base_speed > 0.0 else np.flatnonzero(~self.stuck[: min(n, self.stuck.shape[0])])
         gamma = float(np.max(f_kinetic[sliding] / (m_node[sliding] * v_floor), initial=0.0))
-        h_max = min(h_struct, stable_step(complex(-gamma, 0.0)))
+        h_friction = stable_step(complex(-gamma, 0.0))
+        h_max = min(h_struct, h_friction)
+        if h_friction < h_struct:
+            worst = int(sliding[np.argmax(f_kinetic[sliding] / m_node[sliding])])
+            cause = (
+                f"the sliding friction's lateral damping f_k/(m v_floor) = {gamma:.4g} 1/s (f_k = "
+                f"{f_kinetic[worst]:.3g} N on a node of m = {m_node[worst]:.3g} kg; v_floor = {v_floor:g} m/s, a tenth "
+                f"of the base speed and at least {_V_FLOOR_MIN:g} m/s)"
+            )
         self._h_max = h_max
         n_sub = 1
         if dt > h_max:
-            if not self.substep:
-                raise UnstableStepError(dt, h_max)
             n_sub = math.ceil(dt / (_SAFETY * h_max))
+            if not self.substep:
+                raise UnstableStepError(dt, h_max, cause=cause)
             if n_sub > self.max_substeps:
-                raise UnstableStepError(
-                    dt,
-                    h_max,
-                    f"; sub-stepping it would take {n_sub} sub-steps, above seed_max_substeps = {self.max_substeps}",
-                )
+                raise too_many_substeps(dt, h_max, n_sub, self.max_substeps, cause)
         self._last_n = n
         root = s.roots(nodes, stage)
         n_old = self.p.shape[0]
@@ -438,12 +537,49 @@ class SeedSolver:
         seed_steps(
             n_sub, dt / n_sub, RK6_A, RK6_B, RK6_C, self.p, self.v, np.ascontiguousarray(self.root_prev),
             np.ascontiguousarray(rate), k.indptr, k.indices, k.data, c.indptr, c.indices, c.data,
-            np.ascontiguousarray(mats.mass[0::2]), stuck, fresh, self.anchor, self.direction, f_static, f_kinetic,
-            visc, k_c, omega, self.rubber, v_floor, friction,
+            np.ascontiguousarray(m_node), stuck, fresh, self.anchor, self.direction, f_static, f_kinetic,
+            visc, k_c, omega, self.rubber, v_floor, friction, self.balance,
         )  # fmt: skip
         self.stuck = stuck
         self.fresh = fresh
         self.root_prev = root
         self._xy = (stage.x, stage.y)
         self.substeps = n_sub
-        return s.output(stage, self.p, root, fn, friction, stuck, mats.area)
+        state = s.output(stage, self.p, root, fn, friction, stuck, mats.area)
+        self._energies(state, mats, nodes, root, rate, fn, f_kinetic, k_c)
+        return state
+
+    def _energies(
+        self,
+        state: ContactState,
+        mats: ContactMatrices,
+        nodes: npt.NDArray[np.int64],
+        root: FloatArray,
+        rate: FloatArray,
+        fn: FloatArray,
+        f_kinetic: FloatArray,
+        k_c: FloatArray,
+    ) -> None:
+        """Fill the stored energies and the inertial force of ``state`` from the end-of-step state.
+
+        Elastic: normal springs 1/2 f_n^2 / k_n, cantilevers and membrane 1/2 u^T K u (u = p - r), and for
+        rubber the contact springs: 1/2 k_c |p - anchor|^2 of a stuck node, 1/2 f_k^2 / k_c of a sliding one
+        (the spring it re-sticks with carries the sliding force, so that energy is stored, not created).
+        Kinetic: 1/2 m |v|^2. Inertial force: sum m a = sum f - sum (K u + C (v - r')) with the friction f
+        reported, so ``inertial_force - force`` is exactly the base's push -sum (K u + C (v - r')).
+        """
+        u = (self.p - root).ravel()
+        w = (self.v - rate).ravel()
+        ku = mats.stiffness @ u
+        kn = self.surface.bundle.k_normal[nodes]
+        normal = 0.5 * float(np.sum(np.divide(fn * fn, kn, out=np.zeros_like(fn), where=kn > 0.0)))
+        energy = normal + 0.5 * float(u @ ku)
+        if self.rubber:
+            stuck, slides = self.stuck & (k_c > 0.0), ~self.stuck & (k_c > 0.0)
+            e = self.p[stuck] - self.anchor[stuck]
+            energy += 0.5 * float(np.sum(k_c[stuck] * np.einsum("ij,ij->i", e, e)))
+            energy += 0.5 * float(np.sum(f_kinetic[slides] ** 2 / k_c[slides]))
+        f_base = (ku + mats.damping @ w).reshape(-1, 2).sum(axis=0)
+        state.elastic_energy = energy
+        state.kinetic_energy = 0.5 * float(mats.mass @ (self.v.ravel() ** 2))
+        state.inertial_force = np.array([state.force[0] - f_base[0], state.force[1] - f_base[1], 0.0])
