@@ -16,15 +16,37 @@ from fingertip_sim.model.config import TIERS
 from fingertip_sim.studies import stability
 from fingertip_sim.studies.report import fmt, markdown_table
 
+NODE_SPACING = 0.5e-3  # [m], the base scene's
+STATUSES = ("ok", "refused", "not run", "FAIL")
+# Every tier, and the surface tier also at a tight tolerance: its default tolerance's inexact solve is what
+# fails the energy check in a few cells (docs/model.md), the tight one says the model itself holds there.
+DEFAULT_TIERS = tuple(
+    t for tier in TIERS for t in ([tier, "surface[surface_tolerance=1e-6]"] if tier == "surface" else [tier])
+)
+
 
 def register(sub: Any) -> None:
     p = sub.add_parser("stability", help="run the stability envelope of the tiers", description=__doc__)
     p.add_argument("--out", type=Path, default=Path("bench"), help="directory for STABILITY.md")
     p.add_argument("--quick", action="store_true", help="the small matrix of the test suite")
-    p.add_argument("--tiers", default=",".join(TIERS), help="comma-separated tiers")
+    p.add_argument("--tiers", default=",".join(DEFAULT_TIERS), help="comma-separated tiers (or tier[setting=value])")
     p.add_argument("--steps", type=int, default=None, help="motion steps per cell (default 2000, --quick 150)")
-    p.add_argument("--node-spacing", type=float, default=0.5e-3, help="node spacing of the base scene [m]")
+    p.add_argument("--node-spacing", type=float, default=NODE_SPACING, help="node spacing of the base scene [m]")
     p.set_defaults(func=run)
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command that reproduces this table (only the options that differ from their defaults)."""
+    parts = ["fingertip-sim stability"]
+    if args.quick:
+        parts.append("--quick")
+    if args.tiers != ",".join(DEFAULT_TIERS):
+        parts.append(f"--tiers {args.tiers}")
+    if args.steps is not None:
+        parts.append(f"--steps {args.steps}")
+    if args.node_spacing != NODE_SPACING:
+        parts.append(f"--node-spacing {args.node_spacing:g}")
+    return " ".join(parts)
 
 
 def cell_text(o: stability.Outcome) -> str:
@@ -59,14 +81,18 @@ def run(args: argparse.Namespace) -> int:
     failures = sum(o.status == "FAIL" for o in outcomes)
     text = [
         "# Stability envelope (`fingertip-sim stability`)\n\n",
-        f"Produced by `fingertip-sim stability{' --quick' if args.quick else ''}` in {time.time() - started:.0f} s "
+        f"Produced by `{command_line(args)}` in {time.time() - started:.0f} s "
         f"({platform.machine()}, Python {platform.python_version()}). Base scene: hemisphere R = 10 mm, node "
         f"spacing {args.node_spacing * 1e3:g} mm, pressed 1 mm in 20 steps, then slid at 5 mm/s with dt = 1 ms "
         f"for {args.steps or (150 if args.quick else 2000)} steps; "
         "each row changes one thing. A cell is ok when every output is finite, the tangential force never "
         "exceeds the friction limit (mu_s F_n, or K F_n^(2/3) for rubber friction), and the stage's work is at "
-        "least the change of stored elastic energy from the end of the press on (margin = min(W - dE) / scale, "
-        f"round-off allowance {stability.ENERGY_RTOL:g}). 'refused' is a clear error instead of a result. "
+        "least the change of stored elastic + kinetic energy from the end of the press on (margin = "
+        f"min(W - dE) / scale, round-off allowance {stability.ENERGY_RTOL:g}). The stage's work is the trapezoidal "
+        "rule on the base's force at the steps, except for a tier that integrates it between steps itself (the "
+        "`seed` tier: RK6 quadrature of the base's power over its sub-steps, whose undamped oscillations the "
+        "once-per-step force aliases). 'refused' is the error a user gets (with the default settings) instead of "
+        "a result; 'not run' is a cell beyond a tier's bench budget, with what a user would get. "
         "A column `tier[setting=value]` runs the tier with that setting. "
         + "".join(
             f"The `{t}` tier runs at a node spacing of at least {s * 1e3:g} mm, at most {n} motion steps and "
@@ -75,9 +101,17 @@ def run(args: argparse.Namespace) -> int:
         )
         + "\n\n",
         markdown_table(["cell", *tiers], rows),
-        f"\n{failures} failing cell(s).\n\n## Convergence as dt shrinks\n\n",
+        f"\n{failures} failing cell(s). Per tier: "
+        + "; ".join(
+            f"`{t}` " + ", ".join(f"{sum(o.status == k for o in outcomes if o.tier == t)} {k}" for k in STATUSES)
+            for t in tiers
+        )
+        + ".\n\n## Convergence as dt shrinks\n\n",
         "RMS difference of the friction curve between successive dt halvings (2, 1, 0.5, 0.25 ms) [N]; "
-        "shrinking differences mean the tier converges.\n\n",
+        "shrinking differences mean the tier converges. An explicit tier's sub-step is set by its stability bound, "
+        "not by dt (dt only sets how often it reports), and a budgeted tier runs a shorter window "
+        f"({stability.BUDGET_WINDOW:g} s: the press and {(stability.BUDGET_WINDOW - 0.02) * 5:g} mm of slide) on its "
+        "bench mesh.\n\n",
         markdown_table(["tier", "2->1 ms", "1->0.5 ms", "0.5->0.25 ms"], [[t, *conv[t]] for t in tiers]),
     ]
     out: Path = args.out

@@ -22,6 +22,7 @@ from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState, FloatArray, StageInput
+from fingertip_sim.model.tiers.seed import UnstableStepError, too_many_substeps
 from fingertip_sim.model.timeseries import TimeSeries, simulate
 
 # Relative round-off allowance of the energy balance and of the friction limit.
@@ -57,7 +58,11 @@ class Outcome:
 # Tiers too slow for the whole matrix at the base scene: (coarsest node spacing [m], most motion steps,
 # most sub-steps per step). The explicit seed tier sub-steps at ~1e-7 s, so its cells run on a coarse mesh
 # and a short motion, and a step that would need more sub-steps is refused with its largest stable dt.
-BUDGET: dict[str, tuple[float, int, int]] = {"seed": (2.0e-3, 40, 20_000)}
+BUDGET: dict[str, tuple[float, int, int]] = {"seed": (2.0e-3, 40, 40_000)}
+
+
+# The convergence window of a budgeted tier [s]: the 20 ms press and 60 ms of slide.
+BUDGET_WINDOW = 0.08
 
 
 def parse_tier(spec: str) -> tuple[str, dict[str, float]]:
@@ -130,30 +135,49 @@ def friction_limit(config: FingertipConfig, normal: np.ndarray) -> np.ndarray:
     return np.asarray(config.mu_static * np.maximum(normal, 0.0))
 
 
-def energy_margin(ts: TimeSeries, energy: np.ndarray, start: int, inertia: np.ndarray | None = None) -> float:
+def energy_margin(
+    ts: TimeSeries,
+    energy: np.ndarray,
+    start: int,
+    inertia: np.ndarray | None = None,
+    stage_work: np.ndarray | None = None,
+) -> float:
     """min over steps of (stage work - stored energy change) / scale, from step ``start`` on.
 
     ``inertia`` (K, 3): the sum of m a of a tier's moving masses, which the stage's force includes
-    (``ContactState.inertial_force``); ``energy`` then counts their kinetic energy too.
+    (``ContactState.inertial_force``); ``energy`` then counts their kinetic energy too. ``stage_work`` (K,):
+    the stage's cumulative work as the tier integrates it between steps (an explicit tier's sub-steps, see
+    ``_Checked``); without it the work is the trapezoidal rule on the base's force at the steps.
     """
-    f = -ts.force  # the stage pushes the base with minus the plate's force (plus the masses' inertia)
-    if inertia is not None:
-        f = f + inertia
-    dx = np.diff(ts.stage[start:, 1:3], axis=0)
-    f_mid = 0.5 * (f[start:-1, :2] + f[start + 1 :, :2])
-    work = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", f_mid, dx))])
+    if stage_work is not None:
+        work = stage_work[start:] - stage_work[start]
+    else:
+        f = -ts.force  # the stage pushes the base with minus the plate's force (plus the masses' inertia)
+        if inertia is not None:
+            f = f + inertia
+        dx = np.diff(ts.stage[start:, 1:3], axis=0)
+        f_mid = 0.5 * (f[start:-1, :2] + f[start + 1 :, :2])
+        work = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", f_mid, dx))])
     de = energy[start:] - energy[start]
     scale = max(float(np.max(np.abs(energy[start:]))), float(np.max(np.abs(work))), 1e-300)
     return float(np.min(work - de) / scale)
 
 
 class _Checked:
-    """The model, stopping at the first non-finite output and keeping the stored energy of each step."""
+    """The model, stopping at the first non-finite output and keeping the stored energy of each step.
+
+    A tier that integrates the stage's work itself (``work``, the seed tier's RK6 quadrature of the base's
+    power over its sub-steps) has it recorded too: its nodes oscillate at the sub-step's rate (the undamped
+    cantilever mode), which the force sampled once per dt aliases, so a trapezoidal rule on those samples
+    does not measure its work (measured: 96 % off with mu = 0, while both agree to 2e-7 when the contact is
+    damped, test/model/test_seed_energy.py).
+    """
 
     def __init__(self, model: Fingertip) -> None:
         self.model = model
         self.energies: list[float] = []
         self.inertia: list[FloatArray] = []
+        self.work: list[float] = []
 
     def step(self, stage: StageInput, dt: float) -> ContactState:
         s = self.model.step(stage, dt)
@@ -161,33 +185,37 @@ class _Checked:
             raise FloatingPointError(f"non-finite output at {stage}")
         self.energies.append(s.elastic_energy + s.kinetic_energy)
         self.inertia.append(np.zeros(3) if s.inertial_force is None else s.inertial_force)
+        work = getattr(self.model.solver, "work", None)
+        if isinstance(work, float):
+            self.work.append(work)
         return s
+
+    def stage_work(self) -> np.ndarray | None:
+        """The tier's own cumulative stage work per step, if it reports one at every step."""
+        return np.asarray(self.work) if self.work and len(self.work) == len(self.energies) else None
 
 
 def run_cell(cell: Cell, tier: str, node_spacing: float) -> Outcome:
     """Run one cell on one tier (a tier name, or a spec with settings, see ``parse_tier``) and judge it."""
     budget = BUDGET.get(parse_tier(tier)[0])
+    asked = cell.changes.get("node_spacing")
+    if budget is not None and isinstance(asked, float) and asked < budget[0]:
+        return _beyond_spacing(cell, tier, node_spacing, budget[0])
     if budget is not None:
-        asked = cell.changes.get("node_spacing")
-        if isinstance(asked, float) and asked < budget[0]:
-            return Outcome(cell.name, tier, "not run", f"beyond this tier's bench budget (spacing < {budget[0]:g} m)")
         cell = dataclasses.replace(cell, steps=min(cell.steps, budget[1]))
     try:
         config = dataclasses.replace(base_config(tier, node_spacing), **cell.changes)  # type: ignore[arg-type]
         model = Fingertip(config)
     except ConfigError as exc:
         return Outcome(cell.name, tier, "refused", f"configuration: {exc}")
-    if cell.depth is not None:
-        depth = cell.depth
-    elif cell.depth_fraction is not None:
-        depth = cell.depth_fraction * model.max_depth
-    else:
-        depth = 1e-3
+    depth = cell_depth(cell, model)
     checked = _Checked(model)
     try:
         ts = simulate(checked, motion(cell, depth), cell.dt)
     except FloatingPointError as exc:
         return Outcome(cell.name, tier, "FAIL", str(exc))
+    except UnstableStepError as exc:
+        return _unstable(cell, tier, exc)
     except (ValueError, RuntimeError) as exc:
         return Outcome(cell.name, tier, "refused", str(exc))
     limit = friction_limit(config, ts.normal)
@@ -198,7 +226,7 @@ def run_cell(cell: Cell, tier: str, node_spacing: float) -> Outcome:
     energy = np.asarray(checked.energies)
     inertia = np.asarray(checked.inertia)
     ok = np.all(np.isfinite(energy))
-    margin = energy_margin(ts, energy, cell.press_steps - 1, inertia) if ok else math.nan
+    margin = energy_margin(ts, energy, cell.press_steps - 1, inertia, checked.stage_work()) if ok else math.nan
     problems = []
     if limit_ratio > 1.0 + LIMIT_RTOL:
         problems.append(f"friction limit exceeded (|F_t|/limit = {limit_ratio:.6g})")
@@ -210,6 +238,53 @@ def run_cell(cell: Cell, tier: str, node_spacing: float) -> Outcome:
     return Outcome(cell.name, tier, status, "; ".join(problems), limit_ratio, margin)
 
 
+def cell_depth(cell: Cell, model: Fingertip) -> float:
+    if cell.depth is not None:
+        return cell.depth
+    if cell.depth_fraction is not None:
+        return cell.depth_fraction * model.max_depth
+    return 1e-3
+
+
+def _unstable(cell: Cell, tier: str, exc: UnstableStepError) -> Outcome:
+    """An explicit tier's refusal, as what a user gets: with the default ``seed_max_substeps`` a step the bench
+    budget refuses may run (sub-stepped, not verified here), or the user gets the same error."""
+    default = FingertipConfig().seed_max_substeps
+    if exc.substeps == 0:  # sub-stepping off: the error is what anyone gets
+        return Outcome(cell.name, tier, "refused", str(exc))
+    if exc.substeps <= default:
+        return Outcome(
+            cell.name,
+            tier,
+            "not run",
+            f"beyond the bench budget: a step needs {exc.substeps} sub-steps (the largest stable dt is "
+            f"{exc.max_dt:.3g} s, set by {exc.cause}), above the {BUDGET[parse_tier(tier)[0]][2]} the bench "
+            f"allows; with the default seed_max_substeps = {default} a user gets it sub-stepped (unverified)",
+        )
+    err = too_many_substeps(exc.dt, exc.max_dt, exc.substeps, default, exc.cause)
+    return Outcome(cell.name, tier, "refused", f"{err} (with the default seed_max_substeps)")
+
+
+def _beyond_spacing(cell: Cell, tier: str, node_spacing: float, coarsest: float) -> Outcome:
+    """A cell finer than an explicit tier's bench mesh: not run, but what its first sliding step would take is
+    known before integrating anything (the tier sizes its sub-steps first), so say that."""
+    config = dataclasses.replace(base_config(tier, node_spacing), **cell.changes, seed_max_substeps=1)  # type: ignore[arg-type]
+    model = Fingertip(config)
+    depth = cell_depth(cell, model)
+    needs = f"beyond this tier's bench budget (spacing < {coarsest:g} m)"
+    try:
+        model.step(StageInput(depth=depth, x=cell.speed * cell.dt, vx=cell.speed), cell.dt)
+    except UnstableStepError as exc:
+        default = FingertipConfig().seed_max_substeps
+        needs += f": a sliding step needs {exc.substeps} sub-steps (largest stable dt {exc.max_dt:.3g} s, set by "
+        needs += f"{exc.cause}); "
+        if exc.substeps <= default:
+            needs += f"with the default seed_max_substeps = {default} a user gets it sub-stepped (unverified)"
+        else:
+            needs += f"a user gets {too_many_substeps(exc.dt, exc.max_dt, exc.substeps, default, exc.cause)}"
+    return Outcome(cell.name, tier, "not run", needs)
+
+
 def convergence(tier: str, node_spacing: float, dts: Sequence[float] = (2e-3, 1e-3, 5e-4, 2.5e-4)) -> list[float]:
     """RMS differences of the friction curve between successive halvings of dt (they should shrink).
 
@@ -218,7 +293,7 @@ def convergence(tier: str, node_spacing: float, dts: Sequence[float] = (2e-3, 1e
     """
     curves = []
     # a budgeted (explicit) tier converges over a shorter window: past the press, into the slide
-    t_end = 0.08 if parse_tier(tier)[0] in BUDGET else 0.4
+    t_end = BUDGET_WINDOW if parse_tier(tier)[0] in BUDGET else 0.4
     for dt in dts:
         cell = Cell("convergence", dt=dt, press_steps=max(1, round(0.02 / dt)), steps=round(t_end / dt))
         model = Fingertip(base_config(tier, node_spacing))
