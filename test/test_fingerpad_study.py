@@ -162,12 +162,14 @@ def test_command_writes_figures_and_section(tmp_path: Path, forces: str) -> None
     params.write_text((ROOT / "config" / "human_index.yaml").read_text())
     status = main(["fingerpad-study", "--params", str(params), "--reference", str(REFERENCE), "--docs",
                    str(tmp_path), "--node-spacing", "1e-3", "--roll-compliance", "5", "--shear-area-reduction",
-                   "0.05", "--angles", "0,45", "--forces", forces, "--quiet"])
+                   "0.05", "--angles", "0,45", "--forces", forces, "--check-spacing", "0" if forces == "1" else "1e-3",
+                   "--quiet"])
     assert status == 0
     for name in ("fingerpad_sliding_area.png", "fingerpad_cof.png", "fingerpad_stick_ratio.png"):
         assert (tmp_path / "figures" / name).stat().st_size > 1000
     text = (tmp_path / "fingerpad.md").read_text()
     assert "radial 45 deg: shrinks" in text
+    assert ("Grid check: the same parameters at 1 mm spacing" in text) is (forces != "1")
     found = tables(text)
     assert len(found) == 3  # area change at 1 N, area change by force, CoF
     for t in found:

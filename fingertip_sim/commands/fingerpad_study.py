@@ -50,7 +50,11 @@ def register(sub: Any) -> None:
                    help="friction law of the sliding runs (adhesive: tau A, seed 002's tau)")
     p.add_argument("--forces", default=",".join(f"{f:g}" for f in FORCES), help="normal forces of the CoF study [N]")
     p.add_argument("--angles", default=",".join(f"{a:g}" for a in ANGLES), help="rotation angles [deg]")
-    p.add_argument("--write-params", action="store_true", help="add the fitted roll and sliding settings to --params")
+    p.add_argument("--check-spacing", type=float, default=0.25e-3,
+                   help="re-run the measured cases at this node spacing (the node's default) with the fitted values "
+                        "[m]; 0: skip")
+    p.add_argument("--write-params", action="store_true",
+                   help="add the fitted roll, beta and sliding settings to --params")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 
@@ -179,6 +183,15 @@ def run(args: argparse.Namespace) -> int:
     results = fs.sweep(config, angles, run_forces, dt=args.dt, progress=say)
     roll_only = {(r.direction, r.theta_deg): r for r in
                  fs.sweep(replace_validated(config, shear_area_reduction=0.0), angles, (1.0,), dt=args.dt)}
+    grid_note = ""
+    at_1n = {(r.direction, r.theta_deg): r for r in results if r.force == 1.0}
+    checked = sorted(k for k in used if k in at_1n)
+    if args.check_spacing > 0.0 and checked:
+        fine = replace_validated(config, node_spacing=args.check_spacing)
+        parts = [f"{d} {deg:g} deg {_pct(fs.slide(fine, deg, d, 1.0, args.dt).area_change)} "
+                 f"({_pct(at_1n[(d, deg)].area_change)} here)" for d, deg in checked]
+        grid_note = (f" Grid check: the same parameters at {args.check_spacing * 1e3:g} mm spacing (the node's "
+                     f"default is {FingertipConfig().node_spacing * 1e3:g} mm) give {', '.join(parts)}.")
     figs = args.docs / "figures"
     p_area = area_figure(results, measured, figs / "fingerpad_sliding_area.png")
     p_cof = cof_figure(results, cal.seed002_rows(args.reference / "seed002_table1.csv"), figs / "fingerpad_cof.png")
@@ -305,7 +318,7 @@ the model's stick ratio is {", ".join(half)}, against 0.63 (Mindlin) and 0.5 (li
   columns are soft (at 0 deg the palmar tissue; at 45 deg the stiffer side of the section shears less),
   which is what lets one beta carry most of the measured 0 deg shrinkage while the 45 deg values stay
   dominated by the roll. Both parameters were fitted to the four measured 0 and 45 deg values at once,
-  so the 0 and 45 deg rows are a fit, not a test; the 15 and 30 deg rows are predictions.
+  so the 0 and 45 deg rows are a fit, not a test; the 15 and 30 deg rows are predictions.{grid_note}
 - CoF. With the adhesive law the sliding friction is tau times the contact area, so the CoF falls with
   load wherever the area grows more slowly than the load (here A ~ F_n^0.2-0.33) and with the angle
   because the stiffer orientation has a smaller area at the same load (dynamic CoF at 1 N:
