@@ -77,7 +77,7 @@ _LEVEL_SLACK = 1
 _FACTOR_CACHE = 24
 # Fast path buffers: rows of the packed node data, of the work array, columns of the outputs, totals.
 N_X, N_Y, N_GAP, N_AREA, N_KN, N_KT, N_MASS = range(7)
-W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_ROWS = range(7)
+W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_GX, W_GY, W_SPEED, W_TANGENT, W_ROWS = range(11)
 S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_ROWS = range(9)  # rows of the (S_ROWS, N, 2) state
 # The kernel's scalars (``_advance``): settings, state carried between calls, and its sweep counts.
 C_DT, C_TOL, C_MAX_SWEEPS, C_RUBBER, C_DAMPED, C_ORIGIN_Z, C_THETA, C_FRESH, C_NSTATE = range(9)
@@ -328,6 +328,98 @@ def _add_elements(
                         cb[blk, 2 * q + r] += c_local[e, 2 * a + q, 2 * b + r]
 
 
+class CoarseLevels:
+    """An aggregation hierarchy of the bundle's lattice, for the Gauss-Seidel solve's coarse correction.
+
+    Level l >= 1 groups the cantilevers into 2^l x 2^l squares of the base lattice. Its aggregates are
+    numbered by their first member in the gap order, so those touching a contact set (the first n nodes)
+    are a prefix of each level, as the nodes are. All levels share one numbering (``off[l]`` is level l's
+    first). The block pattern of each level is that of the whole mesh coarsened, in a block-CSR without the
+    diagonal (``ptr``, ``col``); ``fine_map`` sends each block of the membrane's pattern to its level-1
+    block (>= 0) or aggregate diagonal (-(a + 1)), ``up_map`` each level-l block likewise to level l + 1,
+    ``parent`` each aggregate to its level-(l + 1) aggregate.
+    """
+
+    def __init__(self, lattice: IntArray, ptr: npt.NDArray[np.int32], idx: npt.NDArray[np.int32]) -> None:
+        size = lattice.shape[0]
+        rows = np.repeat(np.arange(size), np.diff(ptr))
+        ij = lattice - lattice.min(axis=0)
+        span = int(ij.max()) + 2
+        aggs: list[IntArray] = []  # per level: the aggregate (local id) of every fine node
+        firsts: list[IntArray] = []
+        while True:
+            sh = len(aggs) + 1
+            key = (ij[:, 0] >> sh) * span + (ij[:, 1] >> sh)
+            _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+            rank = np.empty(first.size, dtype=np.int64)
+            rank[np.argsort(first, kind="stable")] = np.arange(first.size)
+            aggs.append(rank[inv.ravel()])
+            firsts.append(np.sort(first))
+            if first.size <= 4 or len(aggs) == 12:
+                break
+        sizes = [int(f.size) for f in firsts]
+        self.levels = len(sizes)
+        self.off = np.zeros(self.levels + 2, dtype=np.int64)  # level l starts at off[l] (l = 1..levels)
+        self.off[2:] = np.cumsum(sizes)
+        self.first = np.concatenate(firsts)  # first fine member of each aggregate, ascending per level
+        total = int(self.off[-1])
+        self.parent = np.full(total, -1, dtype=np.int64)
+        for lv in range(1, self.levels):
+            a = np.arange(sizes[lv - 1])
+            self.parent[self.off[lv] + a] = self.off[lv + 1] + aggs[lv][firsts[lv - 1]]
+        self.agg = np.ascontiguousarray(aggs[0])  # fine node -> level-1 aggregate (global id = local: off[1] = 0)
+        # Block patterns: fine blocks coarsened level by level.
+        src_r = rows
+        src_c = np.asarray(idx, dtype=np.int64)
+        map_r = self.agg
+        ptr_parts = []
+        col_parts = []
+        up_parts: list[IntArray] = []
+        self.fine_map = np.empty(0, dtype=np.int64)
+        nb_off = 0
+        prev_keys: IntArray | None = None
+        for lv in range(1, self.levels + 1):
+            n_l = sizes[lv - 1]
+            a = map_r[src_r]
+            b = map_r[src_c]
+            key = a * n_l + b
+            off_diag = a != b
+            keys = np.unique(key[off_diag])
+            pos = np.searchsorted(keys, key)
+            target = np.where(off_diag, nb_off + pos, -(a + self.off[lv]) - 1)
+            if lv == 1:
+                self.fine_map = np.ascontiguousarray(target)
+            else:
+                up_parts.append(target)
+            r_l = keys // n_l
+            c_l = keys % n_l
+            cnt = np.bincount(r_l, minlength=n_l)
+            ptr_parts.append(nb_off + np.concatenate([[0], np.cumsum(cnt)[:-1]]))
+            col_parts.append(self.off[lv] + c_l)
+            prev_keys = keys
+            nb_off += keys.size
+            # the next level coarsens this level's blocks
+            src_r, src_c = r_l, c_l
+            if lv < self.levels:
+                map_r = aggs[lv][firsts[lv - 1]]
+        assert prev_keys is not None
+        self.ptr = np.ascontiguousarray(np.concatenate([*ptr_parts, [nb_off]]), dtype=np.int64)
+        self.col = np.ascontiguousarray(np.concatenate(col_parts), dtype=np.int64)
+        self.up_map = np.full(nb_off, 0, dtype=np.int64)
+        lvl_blocks = [p.size for p in col_parts]
+        bo = np.concatenate([[0], np.cumsum(lvl_blocks)])
+        for lv in range(1, self.levels):
+            self.up_map[bo[lv - 1] : bo[lv]] = up_parts[lv - 1]
+        self.blocks = nb_off
+        self.total = total
+
+    def active(self, n: int, out: npt.NDArray[np.int64]) -> None:
+        """out[l] = how many level-l aggregates touch the first n nodes (l = 1..levels)."""
+        for lv in range(1, self.levels + 1):
+            f = self.first[self.off[lv] : self.off[lv + 1]]
+            out[lv] = int(np.searchsorted(f, n))
+
+
 @register("surface")
 class SurfaceSolver:
     """Implicit (backward Euler) surface model with a per-node friction complementarity solve."""
@@ -375,8 +467,18 @@ class SurfaceSolver:
         # The fast path meshes the whole bundle here, not at first contact: a one-time cost (~80 ms at 5000
         # cantilevers) that would otherwise land in one step of a real-time loop.
         self._membrane: PrefixMembrane | None = None
+        self._levels: CoarseLevels | None = None
         if not self.reference:
             self._membrane = PrefixMembrane(self.surface.mesh, bundle.order, lame)
+            self._levels = CoarseLevels(bundle.lattice_index()[o], self._membrane.ptr, self._membrane.idx)
+        lv = self._levels
+        self._coarse = not self.rubber and lv is not None
+        self._nact = np.zeros((lv.levels if lv else 0) + 1, dtype=np.int64)
+        self._cmap = np.zeros(0 if self._membrane is None else self._membrane.idx.size, dtype=np.int64)
+        self._hv = np.zeros((lv.blocks if lv else 0, 4))
+        self._hd = np.zeros((lv.total if lv else 0, 4))
+        self._hr = np.zeros((lv.total if lv else 0, 2))
+        self._hx = np.zeros((lv.total if lv else 0, 2))
         # The system of the current contact set and dt (``_build_system``): A, K, C off-diagonal blocks in a
         # compact block-CSR of the first n nodes, their diagonal blocks, and A's (+ dt c I) eigen-decomposition.
         self._sys_key: tuple[int, float] | None = None
@@ -486,18 +588,32 @@ class SurfaceSolver:
             if self._ccol.size != mem.idx.size:
                 self._ccol = np.zeros(mem.idx.size, dtype=np.int32)
                 self._ofd = np.zeros((3, mem.idx.size, 4))
+            if self._levels is None:
+                self._levels = CoarseLevels(s.bundle.lattice_index()[s.bundle.order], mem.ptr, mem.idx)
+            lvs = self._levels
+            if self._cmap.size != mem.idx.size or self._hd.shape[0] != lvs.total:
+                self._cmap = np.zeros(mem.idx.size, dtype=np.int64)
+                self._nact = np.zeros(lvs.levels + 1, dtype=np.int64)
+                self._hv = np.zeros((lvs.blocks, 4))
+                self._hd = np.zeros((lvs.total, 4))
+                self._hr = np.zeros((lvs.total, 2))
+                self._hx = np.zeros((lvs.total, 2))
             mem.assemble(n)
             _build_system(
                 n, dt, self._nodes, s.friction.viscous, mem.ptr, mem.idx, mem.kb, mem.cb,
-                self._cptr, self._ccol, self._ofd, self._dg, self._eig,
+                self._cptr, self._ccol, self._ofd, self._dg, self._eig, lvs.fine_map, self._cmap,
             )  # fmt: skip
+            lvs.active(n, self._nact)
             self._sys_key = (n, dt)
+        lv = self._levels
+        assert lv is not None
         ctl = self._ctl
         ctl[C_DT] = dt
         done = _advance(
             stages, k, n, ctl, self._nodes, self.surface.fparams, self._cptr, self._ccol, self._ofd, self._dg,
             self._eig, self._state, self._stuck, self._work, self._ku, self._b, self._hist, self._out, self._totals,
-            out,
+            out, self._coarse, self._cmap, lv.agg, lv.off, self._nact, lv.ptr, lv.col, lv.up_map, lv.parent,
+            self._hv, self._hd, self._hr, self._hx,
         )  # fmt: skip
         self.iterations = int(ctl[C_ITER])
         self.sweeps_total = int(ctl[C_SWEEPS])
@@ -945,6 +1061,8 @@ def _build_system(
     ofd: FloatArray,
     dg: FloatArray,
     eig: FloatArray,
+    fine_map: IntArray,
+    cmap: IntArray,
 ) -> None:
     """The system of the first n nodes from the membrane's blocks (``PrefixMembrane``), O(blocks of n rows).
 
@@ -974,6 +1092,7 @@ def _build_system(
                 dg[0, i, 3] += shift
             else:
                 ccol[m] = c
+                cmap[m] = fine_map[j]
                 for q in range(4):
                     ofd[0, m, q] = dt * cb[j, q] + dt2 * kb[j, q]
                     ofd[1, m, q] = kb[j, q]
@@ -1137,6 +1256,205 @@ def _sweep(
 
 
 @njit(cache=True, nogil=True)
+def _coarse_smooth(lv: int, sweeps: int, off: IntArray, nact: IntArray, ptr: IntArray, col: IntArray,
+                   hv: FloatArray, hd: FloatArray, r: FloatArray, x: FloatArray) -> None:  # fmt: skip
+    """Block Gauss-Seidel sweeps on level lv's Galerkin system hd/hv x = r (aggregates without slipping nodes,
+    whose diagonal is zero, keep x = 0)."""
+    for _ in range(sweeps):
+        for a in range(off[lv], off[lv] + nact[lv]):
+            det = hd[a, 0] * hd[a, 3] - hd[a, 1] * hd[a, 2]
+            if not det > 0.0:
+                continue
+            tx = r[a, 0]
+            ty = r[a, 1]
+            for j in range(ptr[a], ptr[a + 1]):
+                c = col[j]
+                tx -= hv[j, 0] * x[c, 0] + hv[j, 1] * x[c, 1]
+                ty -= hv[j, 2] * x[c, 0] + hv[j, 3] * x[c, 1]
+            x[a, 0] = (hd[a, 3] * tx - hd[a, 1] * ty) / det
+            x[a, 1] = (hd[a, 0] * ty - hd[a, 2] * tx) / det
+
+
+@njit(cache=True, nogil=True)
+def _coarse_residual(a: int, ptr: IntArray, col: IntArray, hv: FloatArray, hd: FloatArray, r: FloatArray,
+                     x: FloatArray) -> tuple[float, float]:  # fmt: skip
+    tx = r[a, 0] - hd[a, 0] * x[a, 0] - hd[a, 1] * x[a, 1]
+    ty = r[a, 1] - hd[a, 2] * x[a, 0] - hd[a, 3] * x[a, 1]
+    for j in range(ptr[a], ptr[a + 1]):
+        c = col[j]
+        tx -= hv[j, 0] * x[c, 0] + hv[j, 1] * x[c, 1]
+        ty -= hv[j, 2] * x[c, 0] + hv[j, 3] * x[c, 1]
+    return tx, ty
+
+
+@njit(cache=True, nogil=True)
+def _coarse_correct(
+    cptr: npt.NDArray[np.int32],
+    ccol: npt.NDArray[np.int32],
+    oa: FloatArray,
+    diag: FloatArray,
+    cmap: IntArray,
+    b: FloatArray,
+    v: FloatArray,
+    limit: FloatArray,
+    visc: FloatArray,
+    dt: float,
+    stuck: BoolArray,
+    agg: IntArray,
+    off: IntArray,
+    nact: IntArray,
+    ptr: IntArray,
+    col: IntArray,
+    up_map: IntArray,
+    parent: IntArray,
+    hv: FloatArray,
+    hd: FloatArray,
+    r: FloatArray,
+    x: FloatArray,
+    grad: FloatArray,
+) -> None:
+    """One coarse correction of the sliding nodes' velocities (Coulomb): a V-cycle on the aggregates
+    (``CoarseLevels``) for the step's potential linearised at v, then the step length that minimises that
+    quadratic model along the correction.
+
+    The sliding nodes' Hessian is A + dt (w_i / |v_i| (I - d_i d_i^T) + c_i I), the stuck nodes held; its
+    Galerkin restriction to piecewise-constant aggregate velocities is summed block by block. This is the
+    part a sweep leaves: the smooth modes, the near-rigid ones above all (along the sliding direction the
+    membrane's coupling is balanced only by the node masses and the cantilevers).
+    """
+    n = v.shape[0]
+    levels = off.shape[0] - 2
+    for lv in range(1, levels + 1):
+        for a in range(off[lv], off[lv] + nact[lv]):
+            for q in range(4):
+                hd[a, q] = 0.0
+            r[a, 0] = 0.0
+            r[a, 1] = 0.0
+            x[a, 0] = 0.0
+            x[a, 1] = 0.0
+            for j in range(ptr[a], ptr[a + 1]):
+                for q in range(4):
+                    hv[j, q] = 0.0
+    # The fine gradient (A v - b + dt (w d + c v)) and Hessian of the sliding nodes, summed into level 1.
+    for i in range(n):
+        if stuck[i]:
+            continue
+        vx = v[i, 0]
+        vy = v[i, 1]
+        gx = diag[i, 0] * vx + diag[i, 1] * vy - b[2 * i]
+        gy = diag[i, 2] * vx + diag[i, 3] * vy - b[2 * i + 1]
+        a = agg[i]
+        for j in range(cptr[i], cptr[i + 1]):
+            c = ccol[j]
+            ux = v[c, 0]
+            uy = v[c, 1]
+            gx += oa[j, 0] * ux + oa[j, 1] * uy
+            gy += oa[j, 2] * ux + oa[j, 3] * uy
+            if not stuck[c]:
+                t = cmap[j]
+                if t >= 0:
+                    for q in range(4):
+                        hv[t, q] += oa[j, q]
+                else:
+                    for q in range(4):
+                        hd[-t - 1, q] += oa[j, q]
+        sp = math.sqrt(vx * vx + vy * vy)
+        w = dt * limit[i] / sp
+        cv = dt * visc[i]
+        gx += (w + cv) * vx
+        gy += (w + cv) * vy
+        dx = vx / sp
+        dy = vy / sp
+        hd[a, 0] += diag[i, 0] + cv + w * (1.0 - dx * dx)
+        hd[a, 1] += diag[i, 1] - w * dx * dy
+        hd[a, 2] += diag[i, 2] - w * dx * dy
+        hd[a, 3] += diag[i, 3] + cv + w * (1.0 - dy * dy)
+        r[a, 0] -= gx
+        r[a, 1] -= gy
+        grad[0, i] = gx
+        grad[1, i] = gy
+        grad[2, i] = sp
+        grad[3, i] = w
+    for lv in range(1, levels):
+        for a in range(off[lv], off[lv] + nact[lv]):
+            p = parent[a]
+            for q in range(4):
+                hd[p, q] += hd[a, q]
+            for j in range(ptr[a], ptr[a + 1]):
+                t = up_map[j]
+                if t >= 0:
+                    for q in range(4):
+                        hv[t, q] += hv[j, q]
+                else:
+                    for q in range(4):
+                        hd[-t - 1, q] += hv[j, q]
+    # V-cycle: one pre- and post-smoothing sweep per level, the coarsest level swept to convergence
+    for lv in range(1, levels):
+        _coarse_smooth(lv, 1, off, nact, ptr, col, hv, hd, r, x)
+        for a in range(off[lv], off[lv] + nact[lv]):
+            tx, ty = _coarse_residual(a, ptr, col, hv, hd, r, x)
+            p = parent[a]
+            r[p, 0] += tx
+            r[p, 1] += ty
+    _coarse_smooth(levels, 20, off, nact, ptr, col, hv, hd, r, x)
+    for lv in range(levels - 1, 0, -1):
+        for a in range(off[lv], off[lv] + nact[lv]):
+            p = parent[a]
+            x[a, 0] += x[p, 0]
+            x[a, 1] += x[p, 1]
+        _coarse_smooth(lv, 1, off, nact, ptr, col, hv, hd, r, x)
+    # Step length minimising the quadratic model along the correction (level 1 holds it exactly).
+    num = 0.0
+    den = 0.0
+    for a in range(off[1], off[1] + nact[1]):
+        tx, ty = _coarse_residual(a, ptr, col, hv, hd, r, x)
+        # r - H x = tx: x . H x = x . r - x . t
+        xr = x[a, 0] * r[a, 0] + x[a, 1] * r[a, 1]
+        num += xr
+        den += xr - (x[a, 0] * tx + x[a, 1] * ty)
+    if not den > 0.0 or not num > 0.0:
+        return
+    # The model is exact for the quadratic part only: the step is kept if the potential itself decreases,
+    # Phi(v + a P x) - Phi(v) = a L + a^2 / 2 Q + sum_i dt w_i (|v_i + a dv_i| - |v_i|), else halved (a node's
+    # speed crossing zero, as at a reversal, leaves the model's range). grad holds |v_i| and w_i / |v_i| too.
+    alpha = min(num / den, 2.0)
+    lin = 0.0
+    quad = den
+    fric = 0.0
+    for i in range(n):
+        if not stuck[i]:
+            a = agg[i]
+            vx = v[i, 0]
+            vy = v[i, 1]
+            sp = grad[2, i]
+            w = grad[3, i]
+            ex = x[a, 0]
+            ey = x[a, 1]
+            lin += (grad[0, i] - w * vx) * ex + (grad[1, i] - w * vy) * ey
+            dd = (vx * ex + vy * ey) / sp
+            quad -= w * (ex * ex + ey * ey - dd * dd)
+            ux = vx + alpha * ex
+            uy = vy + alpha * ey
+            fric += w * sp * (math.sqrt(ux * ux + uy * uy) - sp)
+    for _ in range(4):
+        if alpha * lin + 0.5 * alpha * alpha * quad + fric < 0.0:
+            for i in range(n):
+                if not stuck[i]:
+                    a = agg[i]
+                    v[i, 0] += alpha * x[a, 0]
+                    v[i, 1] += alpha * x[a, 1]
+            return
+        alpha *= 0.5
+        fric = 0.0
+        for i in range(n):
+            if not stuck[i]:
+                a = agg[i]
+                ux = v[i, 0] + alpha * x[a, 0]
+                uy = v[i, 1] + alpha * x[a, 1]
+                fric += grad[3, i] * grad[2, i] * (math.sqrt(ux * ux + uy * uy) - grad[2, i])
+
+
+@njit(cache=True, nogil=True)
 def gauss_seidel(
     cptr: npt.NDArray[np.int32],
     ccol: npt.NDArray[np.int32],
@@ -1158,6 +1476,20 @@ def gauss_seidel(
     hist_g: FloatArray,
     friction: FloatArray,
     stuck: BoolArray,
+    coarse: bool,
+    cmap: IntArray,
+    agg: IntArray,
+    off: IntArray,
+    nact: IntArray,
+    cl_ptr: IntArray,
+    cl_col: IntArray,
+    up_map: IntArray,
+    parent: IntArray,
+    hv: FloatArray,
+    hd: FloatArray,
+    hr: FloatArray,
+    hx: FloatArray,
+    grad: FloatArray,
 ) -> int:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped).
 
@@ -1211,6 +1543,11 @@ def gauss_seidel(
         )
         if change <= tol:
             return sweep + 1
+        if coarse:
+            _coarse_correct(
+                cptr, ccol, oa, diag, cmap, b, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
+                parent, hv, hd, hr, hx, grad,
+            )  # fmt: skip
         if m == 0:
             continue
         if change > 4.0 * best:
@@ -1545,6 +1882,19 @@ def _advance(
     out: FloatArray,
     totals: FloatArray,
     batch: FloatArray,
+    coarse: bool,
+    cmap: IntArray,
+    agg: IntArray,
+    off: IntArray,
+    nact: IntArray,
+    cl_ptr: IntArray,
+    cl_col: IntArray,
+    up_map: IntArray,
+    parent: IntArray,
+    hv: FloatArray,
+    hd: FloatArray,
+    hr: FloatArray,
+    hx: FloatArray,
 ) -> int:
     """Steps k0, k0 + 1, ... of ``stages`` while the contact set is the first n nodes (``_build_system``'s);
     returns the first row not done. Row k of ``batch`` gets the step's outputs (``BATCH_COLUMNS``), ``out``
@@ -1591,7 +1941,8 @@ def _advance(
         sweeps = gauss_seidel(
             cptr, ccol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
             work[W_KC, :n], st[S_E0, :n], dt, rubber, ctl[C_TOL] * capacity * dt, max_sweeps, hist_f, hist_g,
-            st[S_FRIC, :n], stuck[:n],
+            st[S_FRIC, :n], stuck[:n], coarse, cmap, agg, off, nact, cl_ptr, cl_col, up_map, parent, hv, hd, hr, hx,
+            work[W_GX : W_TANGENT + 1],
         )  # fmt: skip
         ctl[C_ITER] = min(sweeps, max_sweeps)
         ctl[C_SWEEPS] += min(sweeps, max_sweeps)
