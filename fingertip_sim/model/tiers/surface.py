@@ -84,6 +84,9 @@ C_DT, C_TOL, C_MAX_SWEEPS, C_RUBBER, C_DAMPED, C_ORIGIN_Z, C_THETA, C_FRESH, C_N
 C_ITER, C_SWEEPS, C_CAPPED, C_ROWS = 9, 10, 11, 12
 O_POS, O_FN, O_FRICTION, O_DISP = 0, 3, 4, 6
 T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC = 0, 3, 6, 7, 8, 9, 11
+# A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
+# correction: a correction there costs more than it saves (sweeps over the bench scene: 1x 3520, 3x 3479, 6x 4085).
+_COARSE_MIN = 3.0
 _ANDERSON = 8  # Anderson mixing depth of the Gauss-Seidel solve: 8 halves the worst step's sweeps against 5
 
 
@@ -1490,6 +1493,7 @@ def gauss_seidel(
     hr: FloatArray,
     hx: FloatArray,
     grad: FloatArray,
+    coarse_min: float,
 ) -> int:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped).
 
@@ -1509,9 +1513,18 @@ def gauss_seidel(
     the sweep's change grows (then the next sweep starts from the plain G(v)).
     """
     m = hist_f.shape[0] - 1
-    size = v.size
-    vf = v.reshape(-1)
-    x = np.empty(size)
+    n = v.shape[0]
+    # Anderson works on the nodes that have moved in this solve (a Coulomb node that stays stuck keeps v = 0
+    # in every iterate, so its history is zero): their dofs, packed in the order they started to move.
+    act = np.empty(n, dtype=np.int64)
+    moved = np.zeros(n, dtype=np.bool_)
+    na = 0
+    for i in range(n):
+        if v[i, 0] != 0.0 or v[i, 1] != 0.0:
+            moved[i] = True
+            act[na] = i
+            na += 1
+    x = np.zeros(2 * n)
     gram = np.zeros((m, m))  # dF_a . dF_b over the ring slots of the stored differences
     chol = np.zeros((m, m))
     rhs = np.zeros(m)
@@ -1522,54 +1535,58 @@ def gauss_seidel(
     has_prev = False
     best = np.inf
     for sweep in range(max_sweeps):
-        x[:] = vf
-        change = _sweep(
-            cptr,
-            ccol,
-            oa,
-            diag,
-            eig,
-            b,
-            v,
-            limit,
-            f_kinetic,
-            visc,
-            k_c,
-            e0,
-            dt,
-            rubber,
-            friction,
-            stuck,
-        )
+        for q in range(na):
+            x[2 * q] = v[act[q], 0]
+            x[2 * q + 1] = v[act[q], 1]
+        change = _sweep(cptr, ccol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
         if change <= tol:
             return sweep + 1
-        if coarse:
+        if coarse and change > coarse_min * tol:
             _coarse_correct(
                 cptr, ccol, oa, diag, cmap, b, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
                 parent, hv, hd, hr, hx, grad,
             )  # fmt: skip
         if m == 0:
             continue
+        for i in range(n):
+            if not moved[i] and (v[i, 0] != 0.0 or v[i, 1] != 0.0):
+                # joins with a zero history: it was at rest in every earlier iterate
+                moved[i] = True
+                act[na] = i
+                for a in range(m + 1):
+                    for c in range(2):
+                        hist_f[a, 2 * na + c] = 0.0
+                        hist_g[a, 2 * na + c] = 0.0
+                x[2 * na] = 0.0
+                x[2 * na + 1] = 0.0
+                na += 1
+        size = 2 * na
         if change > 4.0 * best:
             # the extrapolation went astray: restart the history from this plain sweep
             n_diff = 0
             has_prev = False
         best = min(best, change)
         if not has_prev:
-            for k in range(size):
-                f_prev[k] = vf[k] - x[k]
-                g_prev[k] = vf[k]
+            for q in range(na):
+                for c in range(2):
+                    k = 2 * q + c
+                    vk = v[act[q], c]
+                    f_prev[k] = vk - x[k]
+                    g_prev[k] = vk
             has_prev = True
             continue
         # New difference column in the ring (one new row of the Gram matrix per sweep), then the least
         # squares min |f - dF gamma| by its normal equations, Tikhonov-regularised against collinear history.
         slot = n_diff % m
-        for k in range(size):
-            fk = vf[k] - x[k]
-            hist_f[slot, k] = fk - f_prev[k]
-            hist_g[slot, k] = vf[k] - g_prev[k]
-            f_prev[k] = fk
-            g_prev[k] = vf[k]
+        for q in range(na):
+            for c in range(2):
+                k = 2 * q + c
+                vk = v[act[q], c]
+                fk = vk - x[k]
+                hist_f[slot, k] = fk - f_prev[k]
+                hist_g[slot, k] = vk - g_prev[k]
+                f_prev[k] = fk
+                g_prev[k] = vk
         n_diff += 1
         mk = min(n_diff, m)
         for a in range(mk):
@@ -1607,10 +1624,14 @@ def gauss_seidel(
             for q in range(a + 1, mk):
                 acc -= chol[q, a] * gamma[q]
             gamma[a] = acc / chol[a, a]
-        for a in range(mk):
-            g = gamma[a]
-            for k in range(size):
-                vf[k] -= g * hist_g[a, k]
+        for q in range(na):
+            i = act[q]
+            for c in range(2):
+                k = 2 * q + c
+                acc = 0.0
+                for a in range(mk):
+                    acc += gamma[a] * hist_g[a, k]
+                v[i, c] -= acc
     return max_sweeps + 1
 
 
@@ -1942,7 +1963,7 @@ def _advance(
             cptr, ccol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
             work[W_KC, :n], st[S_E0, :n], dt, rubber, ctl[C_TOL] * capacity * dt, max_sweeps, hist_f, hist_g,
             st[S_FRIC, :n], stuck[:n], coarse, cmap, agg, off, nact, cl_ptr, cl_col, up_map, parent, hv, hd, hr, hx,
-            work[W_GX : W_TANGENT + 1],
+            work[W_GX : W_TANGENT + 1], _COARSE_MIN,
         )  # fmt: skip
         ctl[C_ITER] = min(sweeps, max_sweeps)
         ctl[C_SWEEPS] += min(sweeps, max_sweeps)
