@@ -1221,7 +1221,7 @@ def _sweep(
                 ex, ey = _slide(
                     eig[i, 0], eig[i, 1], eig[i, 2], eig[i, 3], rx, ry, dt * dt * lim, math.sqrt(gx * gx + gy * gy)
                 )
-                em = lim / math.sqrt(ex * ex + ey * ey)
+                em = lim / max(math.sqrt(ex * ex + ey * ey), 1e-300)
                 fx = -em * ex
                 fy = -em * ey
             nx = (ex - ex0) / dt
@@ -1229,21 +1229,37 @@ def _sweep(
             fx -= visc[i] * nx
             fy -= visc[i] * ny
         else:
-            st = tx * tx + ty * ty <= (dt * lim) ** 2
+            tm = math.sqrt(tx * tx + ty * ty)
+            st = tm <= dt * lim
+            nx = 0.0
+            ny = 0.0
+            if not st and eig[i, 2] - eig[i, 3] <= 1e-12 * eig[i, 2] and tm > dt * f_kinetic[i]:
+                # isotropic block (as in _slide): v = t (|t| - dt f_k) / (d |t|), the force along -t
+                lim_k = f_kinetic[i]
+                limit[i] = lim_k
+                inv = 1.0 / tm
+                sc = (tm - dt * lim_k) / eig[i, 2] * inv
+                nx = tx * sc
+                ny = ty * sc
+                sm = lim_k * inv + visc[i] * sc
+                fx = -sm * tx
+                fy = -sm * ty
+            elif not st:
+                lim_k = f_kinetic[i]
+                nx, ny = _slide(
+                    eig[i, 0], eig[i, 1], eig[i, 2], eig[i, 3], tx, ty, dt * lim_k, math.sqrt(ox * ox + oy * oy)
+                )
+                sm = math.sqrt(nx * nx + ny * ny)
+                if sm > 0.0:
+                    limit[i] = lim_k
+                    sm = lim_k / sm + visc[i]
+                    fx = -sm * nx
+                    fy = -sm * ny
+                else:  # on the disc's edge to rounding: held
+                    st = True
             if st:
-                nx = 0.0
-                ny = 0.0
                 fx = -tx / dt
                 fy = -ty / dt
-            else:
-                lim = f_kinetic[i]
-                limit[i] = lim
-                nx, ny = _slide(
-                    eig[i, 0], eig[i, 1], eig[i, 2], eig[i, 3], tx, ty, dt * lim, math.sqrt(ox * ox + oy * oy)
-                )
-                sm = lim / math.sqrt(nx * nx + ny * ny) + visc[i]
-                fx = -sm * nx
-                fy = -sm * ny
         if (ox != 0.0 or oy != 0.0) != (nx != 0.0 or ny != 0.0):
             moving += 1 if ox == 0.0 and oy == 0.0 else -1
         ddx = nx - ox
