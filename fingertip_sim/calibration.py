@@ -17,7 +17,10 @@ Fit (``calibrate``): the chosen ``FingertipConfig`` fields are mapped to the uni
 positive ranges), and scipy's Nelder-Mead with bounds minimises the weighted sum of squared log
 errors, model over measured. A configuration the model refuses (say a core outside the skin) scores a
 large constant, which the simplex walks away from. Quality per quantity and angle: R^2 of the values
-and the largest relative error.
+and the largest relative error. ``calibrate_staged`` fits in stages, each from the previous stage's
+result (the material first, then the geometry with it), and ``at_bounds`` names the fitted parameters
+that end at a range's end. ``SEED002_GEOMETRY_BOUNDS`` are the ranges of an adult index finger for a
+finger whose geometry is unknown (seed 002's), with their sources.
 """
 
 from __future__ import annotations
@@ -57,6 +60,29 @@ BOUNDS: dict[str, tuple[float, float, bool]] = {
     "rubber_k": (0.05, 20.0, True),
     "mu_kinetic": (0.01, 10.0, True),
     "mu_static": (0.01, 10.0, True),
+}
+
+# Seed 002's finger: its geometry is not published (an MRI-segmented index finger of one adult subject), so a
+# fit to its Table 1 may free the fingerpad geometry within ranges plausible for an adult index finger, tighter
+# than BOUNDS (which only keep the model valid). Where each range comes from:
+# - section semi-axes a, b: seed 001's two subjects (reference/seed001_finger_geometry.csv: S1 8.55 x 6.14 mm,
+#   S2 7.49 x 5.95 mm) and its FE model (10 x 7 mm, seed 001 section 2.3.1), each widened by about 0.5 mm;
+#   the model also refuses b > a.
+# - longitudinal semi-axis L: no seed measures it; 6-15 mm gives S1's fitted finger a contact length at 1 N of
+#   about 9-15 mm (``calibrate --predict`` reports the two), around S1's measured 12.5 mm.
+# - core (bone) radius and dorsal offset: no seed gives the bone's size; the radius within about +-1.3 mm of
+#   S1's fitted 2.97 mm, the offset dorsal (>= 0: the distal phalanx lies under the nail, seed 001 Fig. 2.4)
+#   and at most 3 mm, which with these semi-axes keeps the palmar tissue over the 1.5 mm of skin layers of
+#   seed 001's FE model (stratum corneum, epidermis, dermis).
+# Bulk compliance is not among them: the contact area depends on the pad depth at a force only, so an area-only
+# fit cannot see the bulk yield in series (``calibrate --predict`` compares the model's stage depth with
+# Table 1's depths instead).
+SEED002_GEOMETRY_BOUNDS: dict[str, tuple[float, float, bool]] = {
+    "fingerpad_major": (7.0e-3, 10.5e-3, False),
+    "fingerpad_minor": (5.5e-3, 7.5e-3, False),
+    "fingerpad_length": (6.0e-3, 15.0e-3, True),
+    "fingerpad_core_radius": (1.5e-3, 4.0e-3, False),
+    "fingerpad_core_offset": (0.0, 3.0e-3, False),
 }
 
 
@@ -396,6 +422,53 @@ def calibrate(
         evaluations=evaluations,
         quality=quality(rows, predict(fitted_config, rows)),
     )
+
+
+def calibrate_staged(
+    base: FingertipConfig,
+    rows: Sequence[Measurement],
+    stages: Sequence[Sequence[str]],
+    *,
+    bounds: dict[str, tuple[float, float, bool]] | None = None,
+    maxiter: int = 600,
+    restarts: int = 1,
+    progress: Callable[[float], None] | None = None,
+) -> FitResult:
+    """``calibrate`` over each stage in turn, each from the previous stage's fit; the last stage's names.
+
+    A simplex over many parameters started far from the optimum stalls in a local minimum (seed 002's area
+    from the S1 fit: the stiffening exponent starts at 6.7 and the 7-parameter simplex keeps it there);
+    fitting the material first and then everything from there avoids that. The result's ``start`` and
+    ``objective_start`` are those of ``base``, ``evaluations`` the sum over the stages.
+    """
+    if not stages or not stages[-1]:
+        raise ConfigError(f"stages = {list(map(list, stages))!r}: need at least one stage with parameters")
+    results: list[FitResult] = []
+    config = base
+    for names in stages:
+        results.append(calibrate(config, rows, names, bounds=bounds, maxiter=maxiter, restarts=restarts,
+                                 progress=progress))
+        config = results[-1].config
+    first, last = results[0], results[-1]
+    return dataclasses.replace(
+        last,
+        start=tuple(float(getattr(base, n)) for n in last.names),
+        objective_start=first.objective_start,
+        evaluations=sum(r.evaluations for r in results),
+    )
+
+
+def at_bounds(result: FitResult, bounds: dict[str, tuple[float, float, bool]] | None = None,
+              tol: float = 1e-3) -> list[tuple[str, str]]:
+    """(name, "lower" or "upper") of each fitted parameter within ``tol`` of its range's end (unit cube)."""
+    mapping = _Mapping(result.names, {**BOUNDS, **(bounds or {})})
+    out = []
+    for name, u in zip(result.names, mapping.to_unit(result.fitted), strict=True):
+        if u <= tol:
+            out.append((name, "lower"))
+        elif u >= 1.0 - tol:
+            out.append((name, "upper"))
+    return out
 
 
 # --- ROS parameter files ---------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -127,3 +128,62 @@ def test_cli_fits_and_writes_yaml_and_quality(tmp_path: Path, capsys: pytest.Cap
     report = out.with_suffix(".quality.md").read_text()
     assert "R^2" in report and "area_mm2" in report
     assert "Fitted: youngs_modulus" in capsys.readouterr().out
+
+
+SEED002 = REFERENCE / "seed002_table1.csv"
+SEED002_FIT = ["youngs_modulus", "tissue_exponent", *cal.SEED002_GEOMETRY_BOUNDS]
+
+
+def _seed002_area_rows() -> list[cal.Measurement]:
+    return [cal.Measurement("area_mm2", 0.0, r["force"], r["area"]) for r in cal.seed002_rows(SEED002)]
+
+
+@needs_reference
+def test_staged_geometry_fit_stays_in_its_ranges_and_beats_the_material_fit() -> None:
+    base = FingertipConfig(**{**PAD.__dict__, "fingerpad_inclination": math.radians(30.0)})
+    rows = _seed002_area_rows()
+    seen: list[float] = []
+    material = cal.calibrate(base, rows, SEED002_FIT[:2], bounds=cal.SEED002_GEOMETRY_BOUNDS, maxiter=40,
+                             restarts=0)
+    result = cal.calibrate_staged(base, rows, [SEED002_FIT[:2], SEED002_FIT], bounds=cal.SEED002_GEOMETRY_BOUNDS,
+                                  maxiter=40, restarts=0, progress=seen.append)
+    assert result.names == tuple(SEED002_FIT)
+    assert result.start == tuple(getattr(base, n) for n in SEED002_FIT)
+    assert result.objective_start == pytest.approx(cal.objective(base, rows))
+    assert result.objective <= material.objective < result.objective_start  # the geometry stage only improves
+    assert result.objective == pytest.approx(cal.objective(result.config, rows))
+    assert len(seen) == result.evaluations
+    for name, value in zip(result.names, result.fitted, strict=True):
+        lo, hi, _ = {**cal.BOUNDS, **cal.SEED002_GEOMETRY_BOUNDS}[name]
+        assert lo <= value <= hi, name
+        assert getattr(result.config, name) == value
+    # bulk compliance is left out of the area fit because the area cannot see it
+    stiff = FingertipConfig(**{**result.config.__dict__, "bulk_stiffness": 50.0})
+    assert cal.objective(stiff, rows) == pytest.approx(result.objective, rel=1e-12)
+    # a parameter pinned to its range's end is reported, the others are not
+    lo_major = cal.SEED002_GEOMETRY_BOUNDS["fingerpad_major"][0]
+    pinned = [lo_major if n == "fingerpad_major" else (v if n != "tissue_exponent" else 4.0)
+              for n, v in zip(result.names, result.fitted, strict=True)]
+    flagged = cal.at_bounds(dataclasses.replace(result, fitted=tuple(pinned)), cal.SEED002_GEOMETRY_BOUNDS)
+    assert ("fingerpad_major", "lower") in flagged
+    assert "tissue_exponent" not in dict(flagged)
+    with pytest.raises(ConfigError, match="stages"):
+        cal.calibrate_staged(base, rows, [])
+
+
+@needs_reference
+def test_seed002_study_writes_a_row_per_table_row(tmp_path: Path) -> None:
+    from fingertip_sim.commands.calibrate import seed002_study
+
+    table = cal.seed002_rows(SEED002)
+    text, fig = seed002_study(PAD, REFERENCE, SEED002_FIT, 1.06, tmp_path, True, ["fingerpad_modulus_gradient"],
+                              maxiter=12)
+    assert fig.exists() and fig.stat().st_size > 0
+    for t in table:  # one row per Table 1 row in each of the two result tables (main fit and sensitivity)
+        row = f"| {t['depth'] * 1e3:g} | {t['force']:g} | {t['area'] * 1e6:g} |"
+        assert text.count(row) == 2, row
+    verdict = text.split("**Against the 10 % target.**", 1)[1].split("\n", 1)[0]
+    for t in table:
+        assert verdict.split("CoF rubber")[0].count(f"{t['force']:g} N") == 1  # each row judged, once
+    # the rubber law's 0.12 N miss is seed 002's own K N^(2/3) miss (-12.6 %), whatever the contact
+    assert "**outside** at 0.12 N (-12.6 %)" in verdict.split("CoF rubber")[1].split("CoF adhesive")[0]

@@ -9,14 +9,18 @@ error) printed and saved next to it (``.quality.md``).
 
 Predict (``--predict``): with the parameters of ``--params``, orientation alone gives the force-depth
 and area-force laws at every angle of ``--angles`` (fitted with seed 001's power laws over 0.1-2 N);
-seed 002's Table 1 is matched after calibrating on area alone (``--seed002-fit``), its CoF predicted
-by rubber friction with K = ``--rubber-k``. Writes ``docs/fingerpad.md`` and its figures.
+seed 002's Table 1 is matched after calibrating on area alone (``--seed002-fit``: by default the tissue,
+then the fingerpad geometry within an adult index finger's ranges, since seed 002's finger is not S1;
+``--seed002-also``: a second fit with more parameters freed, as a sensitivity), its CoF predicted by
+rubber friction with K = ``--rubber-k`` and by the adhesive law on the same contact. Writes
+``docs/fingerpad.md`` and its figures.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import math
 import sys
 import time
@@ -37,6 +41,9 @@ DEFAULT_FIT = (
     "fingerpad_modulus_gradient,bulk_stiffness,bulk_exponent"
 )
 HELD_OUT = (15.0, 30.0)
+# seed 002's area-only fit: the tissue, then the geometry of a finger that is not S1 (cal.SEED002_GEOMETRY_BOUNDS)
+SEED002_MATERIAL = ("youngs_modulus", "tissue_exponent")
+SEED002_FIT = ",".join((*SEED002_MATERIAL, *cal.SEED002_GEOMETRY_BOUNDS))
 
 
 def register(sub: Any) -> None:
@@ -59,8 +66,10 @@ def register(sub: Any) -> None:
     p.add_argument("--predict", action="store_true", help="predict from --params instead of fitting")
     p.add_argument("--params", type=Path, default=Path("config/human_index.yaml"), help="fitted YAML (--predict)")
     p.add_argument("--docs", type=Path, default=Path("docs"), help="--predict: where fingerpad.md and figures go")
-    p.add_argument("--seed002-fit", default="youngs_modulus,tissue_exponent",
-                   help="--predict: parameters fitted to seed 002's area")
+    p.add_argument("--seed002-fit", default=SEED002_FIT,
+                   help="--predict: parameters fitted to seed 002's area (material first, then all)")
+    p.add_argument("--seed002-also", default="fingerpad_modulus_gradient",
+                   help="--predict: a second area-only fit with these freed as well ('' for none)")
     p.add_argument("--rubber-k", type=float, default=1.06, help="--predict: seed 002's K in F = K N^(2/3)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -211,65 +220,192 @@ def seed001_figures(config: FingertipConfig, angles: tuple[float, ...], measured
     return laws, paths
 
 
-def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubber_k: float, docs: Path,
-                  quiet: bool) -> tuple[str, Path]:
-    table = cal.seed002_rows(reference / "seed002_table1.csv")
-    base = replace_validated(params, fingerpad_inclination=math.radians(30.0), friction_law="rubber",
-                             rubber_k=rubber_k)
+# Seed 002's own FE model, fitted by its authors on the same four areas (its Results: 44.1, 56.6, 84.7,
+# 97.0 mm^2 at the rows' depths 0.75-1.5 mm; its forces are not published, so the figure puts them at the
+# rows' measured forces): shown beside ours for what a 3D FE finger reaches on these rows.
+SEED002_FE_AREAS_MM2 = (44.1, 56.6, 84.7, 97.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Seed002Fit:
+    """One area-only calibration to seed 002's Table 1 and what it predicts on each row."""
+
+    result: cal.FitResult
+    area: list[float]  # [m^2] per row
+    cof_rubber: list[float]
+    cof_adhesive: list[float]
+    stage_depth: list[float]  # [m]
+    tau: float  # [Pa], the adhesive law's kinetic shear strength
+    bounds_hit: list[tuple[str, str]]
+
+
+def seed002_fit(base: FingertipConfig, table: list[dict[str, float]], stages: list[list[str]], maxiter: int,
+                progress: Any) -> Seed002Fit:
     rows = [cal.Measurement("area_mm2", 0.0, r["force"], r["area"]) for r in table]
-    update, bar = _progress(2000, quiet)
-    result = cal.calibrate(base, rows, fit, maxiter=400, restarts=1, progress=update)
-    if bar is not None:
-        bar.close()
+    result = cal.calibrate_staged(base, rows, stages, bounds=cal.SEED002_GEOMETRY_BOUNDS, maxiter=maxiter,
+                                  restarts=1, progress=progress)
     r = cal.NormalResponse(result.config, 0.0)
     # the same contact with adhesive friction, tau A (tau = seed 002's K / C unless the parameters set it)
     adhesive = replace_validated(result.config, friction_law="adhesive")
     r_adh = cal.NormalResponse(adhesive, 0.0)
-    out_rows = []
+    forces = [t["force"] for t in table]
+    return Seed002Fit(result, [r.area(f) for f in forces], [r.cof(f) for f in forces],
+                      [r_adh.cof(f) for f in forces], [r.stage_depth(f) for f in forces],
+                      adhesive.adhesive_shear_kinetic, cal.at_bounds(result, cal.SEED002_GEOMETRY_BOUNDS, tol=0.01))
+
+
+def _stages(names: list[str]) -> list[list[str]]:
+    """Material first, then everything from there (cal.calibrate_staged)."""
+    first = [n for n in names if n in SEED002_MATERIAL]
+    return [first, names] if first and len(first) < len(names) else [names]
+
+
+def _err(model: float, measured: float) -> str:
+    return f"{100 * (model / measured - 1):+.1f} %"
+
+
+def _within(errors: list[float], table: list[dict[str, float]]) -> str:
+    ok = [f"{t['force']:g} N" for e, t in zip(errors, table, strict=True) if abs(e) <= 0.10]
+    bad = [f"{t['force']:g} N ({100 * e:+.1f} %)" for e, t in zip(errors, table, strict=True) if abs(e) > 0.10]
+    return (f"within 10 % at {', '.join(ok) if ok else 'no row'}"
+            + (f"; **outside** at {', '.join(bad)}" if bad else " (all rows)"))
+
+
+def _value(name: str, value: float, digits: int = 4) -> str:
+    """A parameter value in the units the doc uses (lengths in mm)."""
+    if name.startswith("fingerpad_") and name != "fingerpad_modulus_gradient":
+        return f"{fmt(value * 1e3, digits)} mm"
+    return fmt(value, digits)
+
+
+def _fit_table(fit: Seed002Fit, table: list[dict[str, float]]) -> str:
+    rows = []
+    for i, t in enumerate(table):
+        rows.append([f"{t['depth'] * 1e3:g}", f"{t['force']:g}", f"{t['area'] * 1e6:g}", f"{fit.area[i] * 1e6:.1f}",
+                     _err(fit.area[i], t["area"]), f"{t['cof']:g}", f"{fit.cof_rubber[i]:.3f}",
+                     _err(fit.cof_rubber[i], t["cof"]), f"{fit.cof_adhesive[i]:.3f}",
+                     _err(fit.cof_adhesive[i], t["cof"]), f"{fit.stage_depth[i] * 1e3:.2f}",
+                     _err(fit.stage_depth[i], t["depth"])])
+    return markdown_table(["depth [mm]", "F_n [N]", "area meas. [mm^2]", "area model", "error", "CoF meas.",
+                           "CoF rubber", "error", "CoF adhesive", "error", "model delta at F_n [mm]",
+                           "vs depth (not fitted)"], rows)
+
+
+def _verdict(fit: Seed002Fit, table: list[dict[str, float]]) -> str:
+    def errs(model: list[float], key: str) -> list[float]:
+        return [m / t[key] - 1.0 for m, t in zip(model, table, strict=True)]
+
+    return (f"Area: {_within(errs(fit.area, 'area'), table)}. CoF rubber: {_within(errs(fit.cof_rubber, 'cof'), table)}"
+            f". CoF adhesive: {_within(errs(fit.cof_adhesive, 'cof'), table)}.")
+
+
+def _bounds_text(fit: Seed002Fit) -> str:
+    if not fit.bounds_hit:
+        return "no fitted parameter is at a bound of its range"
+    return "at a bound: " + ", ".join(f"{n} ({side})" for n, side in fit.bounds_hit)
+
+
+def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubber_k: float, docs: Path,
+                  quiet: bool, also: list[str] | None = None, maxiter: int = 400) -> tuple[str, Path]:
+    """Calibrate on seed 002's area alone (``fit``, then ``fit`` + ``also`` as a sensitivity); CoF predicted."""
+    table = cal.seed002_rows(reference / "seed002_table1.csv")
+    base = replace_validated(params, fingerpad_inclination=math.radians(30.0), friction_law="rubber",
+                             rubber_k=rubber_k)
+    update, bar = _progress(3000 if also else 2000, quiet)
+    main = seed002_fit(base, table, _stages(fit), maxiter, update)
+    extra = [n for n in (also or []) if n not in fit]
+    alt = seed002_fit(main.result.config, table, [[*fit, *extra]], maxiter, update) if extra else None
+    if bar is not None:
+        bar.close()
     forces = np.array([t["force"] for t in table])
-    for t in table:
-        area = r.area(t["force"])
-        cof = r.cof(t["force"])
-        cof_adh = r_adh.cof(t["force"])
-        out_rows.append([f"{t['depth'] * 1e3:g}", f"{t['force']:g}", f"{t['area'] * 1e6:g}", f"{area * 1e6:.1f}",
-                         f"{100 * (area / t['area'] - 1):+.1f} %", f"{t['cof']:g}", f"{cof:.3f}",
-                         f"{100 * (cof / t['cof'] - 1):+.1f} %", f"{cof_adh:.3f}",
-                         f"{100 * (cof_adh / t['cof'] - 1):+.1f} %", f"{r.stage_depth(t['force']) * 1e3:.2f}"])
     grid = np.geomspace(0.08, 0.6, 40)
+    r = cal.NormalResponse(main.result.config, 0.0)
+    r_adh = cal.NormalResponse(replace_validated(main.result.config, friction_law="adhesive"), 0.0)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10.0, 4.0), layout="constrained")
-    ax1.plot(grid, [r.area(float(f)) * 1e6 for f in grid], label="model (fitted on area)")
+    ax1.plot(grid, [r.area(float(f)) * 1e6 for f in grid], label="model (fitted on area, geometry free)")
+    if alt is not None:
+        r_alt = cal.NormalResponse(alt.result.config, 0.0)
+        ax1.plot(grid, [r_alt.area(float(f)) * 1e6 for f in grid], ":", label=f"model, + {', '.join(extra)}")
     ax1.plot(forces, [t["area"] * 1e6 for t in table], "o", label="seed 002 Table 1")
+    ax1.plot(forces, SEED002_FE_AREAS_MM2, "x", label="seed 002's FE model (at its depths)")
     ax1.set(xlabel="normal force [N]", ylabel="contact area [mm^2]", title="seed 002: area vs force")
     ax2.plot(grid, [r.cof(float(f)) for f in grid], label=f"model (rubber, K = {rubber_k:g})")
-    ax2.plot(grid, [r_adh.cof(float(f)) for f in grid], "--",
-             label=f"model (adhesive, tau = {adhesive.adhesive_shear_kinetic:.4g} Pa)")
+    ax2.plot(grid, [r_adh.cof(float(f)) for f in grid], "--", label=f"model (adhesive, tau = {main.tau:.4g} Pa)")
     ax2.plot(forces, [t["cof"] for t in table], "o", label="seed 002 Table 1")
     ax2.set(xlabel="normal force [N]", ylabel="coefficient of friction", title="seed 002: CoF vs force")
-    ax1.legend()
-    ax2.legend()
+    ax1.legend(fontsize=8)
+    ax2.legend(fontsize=8)
     path = save_figure(fig, docs / "figures" / "fingerpad_seed002.png")
+
+    res = main.result
+    all_bounds = {**cal.BOUNDS, **cal.SEED002_GEOMETRY_BOUNDS}
+    source = {n: "seed 001 S1/S2 + FE model, +-0.5 mm" for n in ("fingerpad_major", "fingerpad_minor")}
+    lengths = [cal.NormalResponse(replace_validated(params, fingerpad_length=L), 0.0).length(1.0) * 1e3
+               for L in all_bounds["fingerpad_length"][:2]]
+    source["fingerpad_length"] = (f"S1's finger: contact length at 1 N {lengths[0]:.1f} / {lengths[1]:.1f} mm at "
+                                  "the ends (measured 12.5 mm)")
+    source["fingerpad_core_radius"] = "no seed gives the bone; S1 fit +-1.3 mm"
+    source["fingerpad_core_offset"] = "dorsal (bone under the nail), palmar tissue > 1.5 mm of skin layers"
+    source.update({n: "model validity (calibration.BOUNDS)" for n in SEED002_MATERIAL})
+    bound_rows = []
+    for n, v0, v in zip(res.names, res.start, res.fitted, strict=True):
+        lo, hi, _ = all_bounds[n]
+        side = dict(main.bounds_hit).get(n, "")
+        bound_rows.append([f"`{n}`", _value(n, v0), f"{_value(n, lo, 3)} .. {_value(n, hi, 3)}",
+                           source.get(n, "calibration.BOUNDS"), f"**{_value(n, v)}**", f"{side} bound" if side else ""])
+    c = res.config
+    palmar = (c.fingerpad_minor + c.fingerpad_core_offset - c.fingerpad_core_radius) * 1e3
+    local = [math.log(b["area"] / a["area"]) / math.log(b["force"] / a["force"])
+             for a, b in itertools.pairwise(table)]
     text = (
-        "Calibrated on area alone: "
-        + ", ".join(f"{n} = {v:.4g}" for n, v in zip(result.names, result.fitted, strict=True))
-        + f" (the rest from the S1 fit, inclination 30 deg); objective {result.objective_start:.3g} -> "
-        f"{result.objective:.3g}. CoF: rubber friction, K = {rubber_k:g} (seed 002's fit), summed over the "
-        f"contact's per-node limits (rubber_normalize = {result.config.rubber_normalize}); CoF adhesive: the "
-        f"`adhesive` law on the same contact, tau A / F_n with tau = {adhesive.adhesive_shear_kinetic:.4g} Pa "
-        "(seed 002's K over its C in A = C N^(2/3)), the law the sliding section below uses. Even with the "
-        "measured areas, tau A / F_n is "
-        + ", ".join(f"{100 * (adhesive.adhesive_shear_kinetic * t['area'] / t['force'] / t['cof'] - 1):+.1f} %"
-                    for t in table)
-        + " off the measured CoF (in the order of the rows): seed 002's friction grows faster than its area "
-        "at the higher loads, so the adhesive law misses its CoF by more than 10 % there, where the rubber law "
-        "(fitted by seed 002 to these points) does not.\n\n"
-        + markdown_table(["depth [mm]", "F_n [N]", "area meas. [mm^2]", "area model", "error", "CoF meas.",
-                          "CoF rubber", "error", "CoF adhesive", "error", "model delta at F_n [mm]"], out_rows)
+        "Seed 002's finger is not S1 and its geometry is not published, so the area-only fit frees the fingerpad "
+        f"geometry as well as the tissue: {', '.join(f'`{n}`' for n in res.names)}, bounded Nelder-Mead on the sum "
+        "of squared log errors of the four areas (no friction and no depth in the objective), in two stages "
+        f"(the material from the S1 fit, then all of them from there), {res.evaluations} evaluations, objective "
+        f"{res.objective_start:.3g} -> {res.objective:.3g}. The other parameters stay at the S1 fit; inclination "
+        "30 deg (seed 002). The bulk compliance is not fitted: the area depends on the pad depth at a force only, "
+        "so area data cannot see the bulk yield in series; the last column compares the resulting stage depth "
+        "with Table 1's depth (not fitted). Ranges (`calibration.SEED002_GEOMETRY_BOUNDS`, sources in its "
+        "comment):\n\n"
+        + markdown_table(["parameter", "S1 fit (start)", "range", "range from", "fitted", ""], bound_rows)
+        + f"\nBounds (within 1 % of a range's end): {_bounds_text(main)}. Palmar tissue over the core at "
+        f"theta = 0: {palmar:.2f} mm. {len(table)} areas do not determine {len(res.names)} parameters: the fitted "
+        "values are one finger that matches the areas, not a measurement of seed 002's finger.\n\n"
+        "CoF: rubber friction, K = "
+        f"{rubber_k:g} (seed 002's fit), summed over the contact's per-node limits (rubber_normalize = "
+        f"{c.rubber_normalize}: exactly K N^(2/3), whatever the contact); CoF adhesive: the `adhesive` law on the "
+        f"same contact, tau A / F_n with tau = {main.tau:.4g} Pa (seed 002's K over its C in A = C N^(2/3)), the "
+        "law the sliding section below uses. Even with the measured areas, tau A / F_n is "
+        + ", ".join(_err(main.tau * t["area"] / t["force"], t["cof"]) for t in table)
+        + " off the measured CoF (in the order of the rows): seed 002's friction grows faster than its area at the "
+        "higher loads. Seed 002's own law K N^(2/3) is "
+        + ", ".join(_err(rubber_k * t["force"] ** (-1.0 / 3.0), t["cof"]) for t in table)
+        + " off the same CoF, so the rubber column's misses are that law's, not the contact's.\n\n"
+        + _fit_table(main, table)
+        + f"\n**Against the 10 % target.** {_verdict(main, table)}\n\n"
+        "Why the last row is the hardest: between consecutive rows the measured area grows as F_n^"
+        + " / F_n^".join(f"{m:.2f}" for m in local)
+        + " (d ln A / d ln F_n), the last step nearly in proportion to the load, which a smooth contact whose area "
+        "grows about as F_n^0.5 lower down cannot follow; seed 002's own FE model, fitted by its authors to the "
+        "same areas at the same depths (it does not publish its forces), is "
+        + ", ".join(_err(fe, t["area"] * 1e6) for fe, t in zip(SEED002_FE_AREAS_MM2, table, strict=True))
+        + " off them (its Results section).\n"
     )
+    if alt is not None:
+        fitted_alt = ", ".join(f"{n} = {_value(n, v)}" for n, v in zip(alt.result.names, alt.result.fitted,
+                                                                          strict=True))
+        text += (
+            f"\n**Sensitivity: with {', '.join(f'`{n}`' for n in extra)} freed as well** (a material parameter of "
+            f"the S1 fit, started from the fit above; {alt.result.evaluations} evaluations, objective -> "
+            f"{alt.result.objective:.3g}): {fitted_alt}; {_bounds_text(alt)}.\n\n"
+            + _fit_table(alt, table)
+            + f"\n{_verdict(alt, table)}\n"
+        )
     return text, path
 
 
@@ -290,7 +426,7 @@ def run_predict(args: argparse.Namespace) -> int:
     table = markdown_table(["rotation [deg]", "", "k_F model", "m_F model", "k_A model", "m_A model", "k_F meas.",
                             "m_F meas.", "k_A meas.", "m_A meas."], rows)
     s002, fig002 = seed002_study(params, args.reference, [n for n in args.seed002_fit.split(",") if n],
-                                 args.rubber_k, docs, args.quiet)
+                                 args.rubber_k, docs, args.quiet, [n for n in args.seed002_also.split(",") if n])
     quality_path = args.params.with_suffix(".quality.md")
     quality = quality_path.read_text().split("\n", 2)[2] if quality_path.exists() else "(no quality report)\n"
     fitted = cal.model_parameters(params, ("shape",))
