@@ -1,0 +1,167 @@
+"""The surface tier's fast path: the batch kernel (``run``) against ``step``, and the coarse correction's pieces.
+
+``run`` and ``step`` go through the same kernel, so their outputs must agree to the last bit, across
+touch-down, lift-off, rotation and both friction laws. The coarse correction (``CoarseLevels``,
+``_coarse_correct``) is checked against a dense Galerkin restriction built here with scipy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from fingertip_sim.model.config import FingertipConfig
+from fingertip_sim.model.fingertip import Fingertip
+from fingertip_sim.model.state import pack_state
+from fingertip_sim.model.tiers import surface as S
+from fingertip_sim.model.tiers.surface import SurfaceSolver
+from fingertip_sim.model.timeseries import press_slide_profile, stage_array
+
+D = 1e-3
+
+
+def make(**kw: object) -> Fingertip:
+    kw.setdefault("node_spacing", 1e-3)
+    return Fingertip(FingertipConfig(tier="surface", **kw))  # type: ignore[arg-type]
+
+
+def scene(dt: float = 1e-3) -> np.ndarray:
+    """Press, slide, reverse, lift off for a few steps, press again and twist."""
+    arr = stage_array(
+        press_slide_profile(depth=D, dt=dt, press_time=0.01, speed=5e-2, slide_distance=3e-3, reverse_distance=1e-3)
+    )
+    lift = arr[-1:].repeat(3, axis=0)
+    lift[:, 0] = -1e-4
+    again = arr[:40].copy()
+    again[:, 5] = np.linspace(0.0, 0.05, again.shape[0])
+    return np.concatenate([arr, lift, again])
+
+
+@pytest.mark.parametrize("law", ["coulomb", "rubber"])
+def test_run_is_step_to_the_last_bit(law: str) -> None:
+    stages = scene()
+    a, b = make(friction_law=law), make(friction_law=law)
+    batch = a.run(stages, 1e-3)
+    rows = np.empty((stages.shape[0], 11))
+    sweeps_a = a.solver
+    assert isinstance(sweeps_a, SurfaceSolver)
+    for k, r in enumerate(stages):
+        pack_state(b.step(S.StageInput(*r.tolist()), 1e-3), rows[k])
+    np.testing.assert_array_equal(np.c_[batch.force, batch.moment], rows[:, :6])
+    np.testing.assert_array_equal(batch.stick_ratio, rows[:, 6])
+    np.testing.assert_array_equal(batch.elastic_energy, rows[:, 10])
+    np.testing.assert_array_equal(batch.n_contact, rows[:, 9].astype(np.int64))
+    assert (batch.n_contact == 0).sum() == 3 and batch.phase.max() == 3
+    sb = b.solver
+    assert isinstance(sb, SurfaceSolver)
+    assert sweeps_a.sweeps_total == sb.sweeps_total > 0
+
+
+def test_run_and_step_mix() -> None:
+    """The state carries across: half the run by ``run``, the rest by ``step``, equals ``run`` throughout."""
+    stages = scene()
+    whole = make().run(stages, 1e-3)
+    ft = make()
+    half = stages.shape[0] // 2
+    first = ft.run(stages[:half], 1e-3)
+    rest = [ft.step(S.StageInput(*r.tolist()), 1e-3).force for r in stages[half:]]
+    np.testing.assert_array_equal(np.r_[first.force, np.array(rest)], whole.force)
+
+
+def test_run_rejects_a_depth_beyond_the_fingertip() -> None:
+    ft = make()
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    stages = scene()[:5].copy()
+    stages[3, 0] = ft.bundle.shape.base_height
+    with pytest.raises(ValueError, match="stage.depth"):
+        solver.run(stages, 1e-3)
+
+
+def test_coarse_levels_are_prefixes_and_nest() -> None:
+    """Every level's aggregates touching the first n nodes are a prefix, and each aggregate's parent holds it."""
+    ft = make(node_spacing=0.5e-3)
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    lv = solver._levels
+    assert lv is not None and lv.levels >= 3
+    lattice = ft.bundle.lattice_index()[ft.bundle.order]
+    nact = np.zeros(lv.levels + 1, dtype=np.int64)
+    for n in (1, 5, 60, 241, ft.bundle.size):
+        lv.active(n, nact)
+        used = np.unique(lv.agg[:n])
+        np.testing.assert_array_equal(used, np.arange(nact[1]))
+        for level in range(1, lv.levels):
+            a = lv.off[level] + np.arange(nact[level])
+            parents = lv.parent[a]
+            assert parents.max() < lv.off[level + 1] + nact[level + 1]
+    # a level-1 aggregate is a 2 x 2 square of the lattice
+    ij = lattice - lattice.min(axis=0)
+    for a in range(0, lv.off[2], 37):
+        members = ij[lv.agg == a]
+        assert np.all(members // 2 == members[0] // 2)
+
+
+def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential() -> None:
+    """In gross slip, the level-1 system assembled by the kernel equals P^T H P (P: aggregate indicators on the
+    sliding nodes, H the linearised Hessian), and the corrected velocities have a lower step potential."""
+    ft = make(node_spacing=0.5e-3)
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.01, speed=5e-3, slide_distance=2e-3))
+    ft.run(stages, 1e-3)
+    n = ft.bundle.n_in_contact(D)
+    dt = 1e-3
+    v0 = solver._state[S.S_V, :n].copy()
+    stuck = solver._stuck[:n].copy()
+    assert not stuck.any()  # gross slip
+    # perturb by a smooth field, as the slow modes a sweep leaves
+    xy = solver._nodes[S.N_X : S.N_Y + 1, :n].T
+    v = v0 + 1e-4 * np.c_[np.cos(300.0 * xy[:, 1]), np.sin(200.0 * xy[:, 0])]
+    cptr, ccol, oa, diag = solver._cptr, solver._ccol, solver._ofd[0], solver._dg[0]
+    b = solver._b[: 2 * n]
+    limit = solver._work[S.W_LIMIT, :n]
+    visc = solver._work[S.W_VISC, :n]
+    rows, cols, vals = [], [], []
+    for i in range(n):
+        for c, blk in [(i, diag[i])] + [(int(ccol[j]), oa[j]) for j in range(cptr[i], cptr[i + 1])]:
+            for q in range(2):
+                for r in range(2):
+                    rows.append(2 * i + q)
+                    cols.append(2 * c + r)
+                    vals.append(blk[2 * q + r])
+    a = sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))
+
+    def potential(u: np.ndarray) -> float:
+        f = u.ravel()
+        speed = np.hypot(u[:, 0], u[:, 1])
+        return float(0.5 * f @ (a @ f) - b @ f + dt * np.sum(limit * speed + 0.5 * visc * speed**2))
+
+    lv = solver._levels
+    assert lv is not None
+    hv, hd = np.zeros_like(solver._hv), np.zeros_like(solver._hd)
+    hr, hx = np.zeros_like(solver._hr), np.zeros_like(solver._hx)
+    u = v.copy()
+    S._coarse_correct(
+        cptr, ccol, oa, diag, solver._cmap, b, u, limit, visc, dt, stuck, lv.agg, lv.off, solver._nact, lv.ptr,
+        lv.col, lv.up_map, lv.parent, hv, hd, hr, hx, np.zeros((4, n)),
+    )  # fmt: skip
+    speed = np.hypot(v[:, 0], v[:, 1])
+    d = v / speed[:, None]
+    w = dt * limit / speed
+    tangent = [w[i] * (np.eye(2) - np.outer(d[i], d[i])) + dt * visc[i] * np.eye(2) for i in range(n)]
+    h = a + sp.block_diag(tangent)
+    na = int(solver._nact[1])
+    p = sp.csr_matrix((np.ones(2 * n), (np.arange(2 * n), np.c_[2 * lv.agg[:n], 2 * lv.agg[:n] + 1].ravel())))
+    p.resize((2 * n, 2 * na))
+    expect = (p.T @ h @ p).toarray()
+    got = np.zeros((2 * na, 2 * na))
+    for k in range(na):
+        got[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = hd[k].reshape(2, 2)
+        for j in range(lv.ptr[k], lv.ptr[k + 1]):
+            c = int(lv.col[j])
+            if c < na:
+                got[2 * k : 2 * k + 2, 2 * c : 2 * c + 2] = hv[j].reshape(2, 2)
+    np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-12 * np.abs(expect).max())
+    assert potential(u) < potential(v)
