@@ -14,7 +14,7 @@ import scipy.sparse as sp
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.state import pack_state
-from fingertip_sim.model.tiers import surface as S
+from fingertip_sim.model.tiers import surface as sf
 from fingertip_sim.model.tiers.surface import SurfaceSolver
 from fingertip_sim.model.timeseries import press_slide_profile, stage_array
 
@@ -47,7 +47,7 @@ def test_run_is_step_to_the_last_bit(law: str) -> None:
     sweeps_a = a.solver
     assert isinstance(sweeps_a, SurfaceSolver)
     for k, r in enumerate(stages):
-        pack_state(b.step(S.StageInput(*r.tolist()), 1e-3), rows[k])
+        pack_state(b.step(sf.StageInput(*r.tolist()), 1e-3), rows[k])
     np.testing.assert_array_equal(np.c_[batch.force, batch.moment], rows[:, :6])
     np.testing.assert_array_equal(batch.stick_ratio, rows[:, 6])
     np.testing.assert_array_equal(batch.elastic_energy, rows[:, 10])
@@ -65,7 +65,7 @@ def test_run_and_step_mix() -> None:
     ft = make()
     half = stages.shape[0] // 2
     first = ft.run(stages[:half], 1e-3)
-    rest = [ft.step(S.StageInput(*r.tolist()), 1e-3).force for r in stages[half:]]
+    rest = [ft.step(sf.StageInput(*r.tolist()), 1e-3).force for r in stages[half:]]
     np.testing.assert_array_equal(np.r_[first.force, np.array(rest)], whole.force)
 
 
@@ -75,7 +75,7 @@ def test_run_rejects_a_depth_beyond_the_fingertip() -> None:
     assert isinstance(solver, SurfaceSolver)
     stages = scene()[:5].copy()
     stages[3, 0] = ft.bundle.shape.base_height
-    with pytest.raises(ValueError, match="stage.depth"):
+    with pytest.raises(ValueError, match=r"stage\.depth"):
         solver.run(stages, 1e-3)
 
 
@@ -113,16 +113,16 @@ def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential(
     ft.run(stages, 1e-3)
     n = ft.bundle.n_in_contact(D)
     dt = 1e-3
-    v0 = solver._state[S.S_V, :n].copy()
+    v0 = solver._state[sf.S_V, :n].copy()
     stuck = solver._stuck[:n].copy()
     assert not stuck.any()  # gross slip
     # perturb by a smooth field, as the slow modes a sweep leaves
-    xy = solver._nodes[S.N_X : S.N_Y + 1, :n].T
+    xy = solver._nodes[sf.N_X : sf.N_Y + 1, :n].T
     v = v0 + 1e-4 * np.c_[np.cos(300.0 * xy[:, 1]), np.sin(200.0 * xy[:, 0])]
     cptr, ccol, oa, diag = solver._cptr, solver._ccol, solver._ofd[0], solver._dg[0]
     b = solver._b[: 2 * n]
-    limit = solver._work[S.W_LIMIT, :n]
-    visc = solver._work[S.W_VISC, :n]
+    limit = solver._work[sf.W_LIMIT, :n]
+    visc = solver._work[sf.W_VISC, :n]
     rows, cols, vals = [], [], []
     for i in range(n):
         for c, blk in [(i, diag[i])] + [(int(ccol[j]), oa[j]) for j in range(cptr[i], cptr[i + 1])]:
@@ -143,7 +143,7 @@ def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential(
     hv, hd = np.zeros_like(solver._hv), np.zeros_like(solver._hd)
     hr, hx = np.zeros_like(solver._hr), np.zeros_like(solver._hx)
     u = v.copy()
-    S._coarse_correct(
+    sf._coarse_correct(
         cptr, ccol, oa, diag, solver._cmap, b, u, limit, visc, dt, stuck, lv.agg, lv.off, solver._nact, lv.ptr,
         lv.col, lv.up_map, lv.parent, hv, hd, hr, hx, np.zeros((4, n)),
     )  # fmt: skip
