@@ -396,6 +396,22 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
         + ", ".join(_err(fe, t["area"] * 1e6) for fe, t in zip(SEED002_FE_AREAS_MM2, table, strict=True))
         + " off them (its Results section).\n"
     )
+    grid_rows = []
+    worst = [(abs(a / t["area"] - 1.0), t["force"], c.node_spacing) for a, t in zip(main.area, table, strict=True)]
+    for h in (2.0 * c.node_spacing, 0.6 * c.node_spacing):  # the fitted finger on other node grids, not refitted
+        r_h = cal.NormalResponse(replace_validated(c, node_spacing=h), 0.0)
+        errors = [r_h.area(t["force"]) / t["area"] - 1.0 for t in table]
+        worst += [(abs(e), t["force"], h) for e, t in zip(errors, table, strict=True)]
+        grid_rows.append(f"{h * 1e3:g} mm: " + ", ".join(f"{100 * e:+.2f} %" for e in errors)
+                         + f" ({_within(errors, table)})")
+    e_max, f_max, h_max = max(worst)
+    margin = 0.10 - e_max
+    verdict = ("so that row misses it on that grid" if margin < 0.0 else
+               "so that row meets it only just" if margin < 0.01 else "so every row meets it on every grid")
+    text += (f"\nGrid check of the area (the fitted finger at node spacing {c.node_spacing * 1e3:g} mm, evaluated "
+             "on other grids, not refitted): " + "; ".join(grid_rows) + f". The largest area error on the three "
+             f"grids is {100 * e_max:.2f} % (at {f_max:g} N, {h_max * 1e3:g} mm): the margin to 10 % is "
+             f"{100 * margin:.2f} %, {verdict}.\n")
     if alt is not None:
         fitted_alt = ", ".join(f"{n} = {_value(n, v)}" for n, v in zip(alt.result.names, alt.result.fitted,
                                                                           strict=True))
