@@ -11,16 +11,26 @@ active-set fixed point on cached sparse LU factorisations, the solver before) an
 same spacing: friction-force curve (largest and RMS difference over the peak force) and stick ratio.
 A tolerance sweep at the default mesh shows the cost-accuracy trade of ``surface_tolerance``.
 
+The bench scene (``fingertip-sim bench``'s hemisphere: fingertip_sim.studies.tradeoff SCENES[0], press, slide
+1.5x and reverse 0.5x the lumped gross-slip displacement at 5 mm/s) is measured as the bench measures it
+(``run_variant``: the batch path, median of 3 runs), then stepped once more through ``Fingertip.step`` for the
+sweeps and step times per phase, and compared with ``active_set`` on the same scene. ``--scene-json`` writes
+those numbers; ``--before-json`` adds a before column read from such a file (written by this script run on
+an earlier commit: ``PYTHONPATH=<worktree of that commit> python bench/surface_step.py --scene-only
+--scene-json before.json``).
+
 The seed tier's explicit step is bounded by the membrane's viscous rate c / m, which grows as the node
 spacing shrinks (m ~ h^2), so its default-mesh cost is extrapolated: sub-steps needed per 1 ms step
 (from its stability bound at the default mesh) times the measured cost of one sub-step there.
 
     python bench/surface_step.py [--spacings 0.25e-3,0.5e-3,1e-3] [--out bench/SURFACE_STEP.md]
+        [--scene-spacings 0.5e-3,0.25e-3,0.18e-3] [--before-json before.json] [--scene-json out.json] [--scene-only]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import platform
@@ -38,6 +48,7 @@ from fingertip_sim.model.state import Phase, StageInput
 from fingertip_sim.model.tiers.seed import SeedSolver
 from fingertip_sim.model.tiers.surface import SurfaceSolver
 from fingertip_sim.model.timeseries import press_slide_profile
+from fingertip_sim.studies.tradeoff import SCENES, Variant, lumped_gross_slip, run_variant, warm_up
 
 DT = 1e-3
 PHASES = ("press", "stick", "partial slip", "gross slip")
@@ -122,6 +133,100 @@ def seed_substep_cost(spacing: float, steps: int = 20) -> dict[str, float]:
             "subs_per_ms": math.ceil(DT / (0.9 * h))}  # fmt: skip
 
 
+def scene_profile(spacing: float) -> tuple[Any, list[StageInput]]:
+    sc = SCENES[0]
+    s_star = lumped_gross_slip(sc)
+    profile = press_slide_profile(
+        depth=sc.depth, dt=DT, press_time=sc.press_time, speed=sc.speed, slide_distance=sc.slide_factor * s_star,
+        reverse_distance=sc.reverse_factor * s_star,
+    )  # fmt: skip
+    return sc, profile
+
+
+def scene_run(spacing: float, reference: bool) -> dict[str, Any]:
+    """The bench scene at one spacing: the bench's own timing, then phases, sweeps and the curve by ``step``."""
+    sc, profile = scene_profile(spacing)
+    s_star = lumped_gross_slip(sc)
+    out: dict[str, Any] = {"spacing": spacing}
+    _ts, wall, n_contact = run_variant(
+        sc, Variant("surface", spacing, DT), sc.slide_factor * s_star, sc.reverse_factor * s_star, repeats=3
+    )
+    steps = len(profile)
+    out.update(nodes=n_contact, steps=steps, run_us=1e6 * wall / steps, x_real_time=steps * DT / wall)
+    ft = Fingertip(sc.config(tier="surface", node_spacing=spacing))
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    by_phase: dict[str, list[float]] = {k: [] for k in PHASES}
+    sweeps: dict[str, list[int]] = {k: [] for k in PHASES}
+    curve = []
+    n_prev = -1
+    for stage in profile:
+        t = time.perf_counter()
+        st = ft.step(stage, DT)
+        el = time.perf_counter() - t
+        n = st.n_contact
+        if n != n_prev:
+            phase = "press"
+        elif st.phase == Phase.STICK:
+            phase = "stick"
+        elif st.phase == Phase.PARTIAL_SLIP:
+            phase = "partial slip"
+        else:
+            phase = "gross slip"
+        n_prev = n
+        by_phase[phase].append(1e6 * el)
+        sweeps[phase].append(solver.iterations)
+        curve.append((-st.force[0], st.stick_ratio))
+    out["phases"] = {k: [len(v), float(np.mean(v)) if v else math.nan, float(np.mean(sweeps[k])) if v else math.nan]
+                     for k, v in by_phase.items()}  # fmt: skip
+    out["step_us"] = float(np.mean(np.concatenate([by_phase[k] for k in PHASES])))
+    out["sweeps"] = int(sum(sum(v) for v in sweeps.values()))
+    out["curve"] = np.array(curve).tolist()
+    if reference:
+        ref = Fingertip(sc.config(tier="surface", node_spacing=spacing, surface_solver="active_set"))
+        out["reference_curve"] = [(-r.force[0], r.stick_ratio) for r in (ref.step(s, DT) for s in profile)]
+    return out
+
+
+def scene_accuracy(r: dict[str, Any], ref_curve: Any) -> str:
+    if ref_curve is None:
+        return "- | - | - | -"
+    return accuracy({"curve": np.asarray(r["curve"])}, {"curve": np.asarray(ref_curve)})
+
+
+def scene_lines(runs: list[dict[str, Any]], before: dict[str, Any] | None) -> list[str]:
+    lines = [
+        "",
+        "## surface: the bench scene (`fingertip-sim bench`, hemisphere, press-slide-reverse, dt = 1 ms)",
+        "",
+        "Run mean and x real time: as the bench times it (`run_variant`, the batch `Fingertip.run`, median of 3). "
+        "Per phase: mean step time [us] and Gauss-Seidel sweeps per step through `Fingertip.step` (press = the "
+        "contact set changed). Accuracy: friction force curve (largest and RMS difference / peak force) and stick "
+        "ratio (largest and mean difference) against `active_set` on the same scene (not run at the finest mesh).",
+        "",
+        "| code | contact nodes | run mean [us] | x real time | step() mean [us] | press [us] / sweeps "
+        "| stick [us] / sweeps | partial slip [us] / sweeps | gross slip [us] / sweeps | sweeps total "
+        "| force max | force RMS | stick ratio max | stick ratio mean |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    refs = {}
+    for r in runs:
+        refs[r["nodes"]] = r.get("reference_curve")
+    rows = [("before", b) for b in (before or {}).get("runs", [])] + [("after", r) for r in runs]
+    rows.sort(key=lambda x: (x[1]["nodes"], x[0] != "before"))
+    for label, r in rows:
+        ph = r["phases"]
+        cells = " | ".join(f"{ph[k][1]:.0f} / {ph[k][2]:.2f}" if ph[k][0] else "-" for k in PHASES)
+        ref = refs.get(r["nodes"]) or r.get("reference_curve")
+        lines.append(
+            f"| {label} | {r['nodes']} | {r['run_us']:.0f} | {r['x_real_time']:.2f} | {r['step_us']:.0f} | {cells} "
+            f"| {r['sweeps']} | {scene_accuracy(r, ref)} |"
+        )
+    if before is not None:
+        lines += ["", f"Before: {before.get('label', 'an earlier commit')}."]
+    return lines
+
+
 def phase_cells(r: dict[str, Any]) -> str:
     ph = r["phases"]
     return " | ".join(f"{ph[k][1]:.0f} (n={ph[k][0]})" for k in PHASES)
@@ -132,7 +237,32 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spacings", default="0.25e-3,0.5e-3,1e-3")
     ap.add_argument("--tolerances", default="1e-3,1e-4,1e-5,1e-6")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--scene-spacings", default="0.5e-3,0.25e-3,0.18e-3")
+    ap.add_argument("--reference-max-nodes", type=int, default=1000, help="active_set on the scene up to this size")
+    ap.add_argument("--before-json", default=None)
+    ap.add_argument("--before-label", default=None)
+    ap.add_argument("--scene-json", default=None)
+    ap.add_argument("--scene-only", action="store_true")
     args = ap.parse_args(argv)
+    warm_up(["surface"])
+    scene_runs = []
+    for sp in (float(x) for x in args.scene_spacings.split(",")):
+        nodes = Fingertip(SCENES[0].config(tier="surface", node_spacing=sp)).bundle.n_in_contact(SCENES[0].depth)
+        r = scene_run(sp, reference=nodes <= args.reference_max_nodes and not args.scene_only)
+        print(f"scene {nodes} nodes: {r['run_us']:.0f} us, {r['x_real_time']:.2f}x real time", file=sys.stderr)
+        scene_runs.append(r)
+    if args.scene_json:
+        with open(args.scene_json, "w", encoding="utf-8") as fh:
+            json.dump({"label": args.before_label or "", "runs": [{k: v for k, v in r.items() if k != "reference_curve"}
+                                                                   for r in scene_runs]}, fh)  # fmt: skip
+    if args.scene_only:
+        return 0
+    before = None
+    if args.before_json:
+        with open(args.before_json, encoding="utf-8") as fh:
+            before = json.load(fh)
+        if args.before_label:
+            before["label"] = args.before_label
     spacings = [float(s) for s in args.spacings.split(",")]
     tolerances = [float(s) for s in args.tolerances.split(",")]
     yard = reference_us()
@@ -176,6 +306,7 @@ def main(argv: list[str] | None = None) -> int:
             if solver == "gauss_seidel":
                 acc_lines.append(f"| {sp * 1e3:g} | {r['nodes']} | {accuracy(r, refs[sp])} |")
     lines += acc_lines
+    lines += scene_lines(scene_runs, before)
     sp0 = spacings[0]
     lines += [
         "",

@@ -17,10 +17,14 @@ with viscous friction) opposing its velocity. The step is the minimiser of a str
 (docs/model.md), found by one of two solvers (``config.surface_solver``):
 
 - ``gauss_seidel`` (default, ``gauss_seidel()``): nonsmooth block Gauss-Seidel with an exact 2x2 update
-  per node and Anderson acceleration, warm-started from the last step, to ``surface_tolerance``; the
-  membrane of every contact set comes from one incrementally assembled block pattern
-  (``PrefixMembrane``), and state, work space and outputs live in buffers in the bundle's gap order
-  (``_prepare``, ``_finish``): no scipy work per step, and no per-node allocation while the set stays.
+  per node, a coarse correction for the smooth modes a sweep leaves (``_coarse_correct``: a V-cycle on
+  2^l x 2^l aggregates of the lattice, ``CoarseLevels``, for the sliding nodes' linearised potential, kept
+  only if the potential decreases) and Anderson acceleration, warm-started from the last step, to
+  ``surface_tolerance``. The membrane of every contact set comes from one incrementally assembled block
+  pattern (``PrefixMembrane``, built with the solver), compacted to the set's own rows when the set changes
+  (``_build_system``); state, work space and outputs live in buffers in the bundle's gap order. One numba
+  kernel (``_advance``) runs steps while the contact set stays: ``run`` hands it a whole batch, ``step`` a
+  one-row batch, so both give the same results; no scipy work and no per-node allocation per step.
 - ``active_set`` (the exact reference): an active-set loop iterates the stick/slip split and the slip
   directions to a fixed point on proximal solves whose sparse LU factorisations (``splu``) are cached
   per split (an LRU); it refactorises whenever the split moves.
@@ -1522,7 +1526,9 @@ def gauss_seidel(
     potential. ``oa`` (nnz, 4) holds A's off-diagonal blocks (xx, xy, yx, yy) in the compact block-CSR
     of the contact set (``cptr``, ``ccol``, ``_build_system``), ``diag`` (n, 4) its diagonal blocks,
     ``eig`` those plus dt c_i I decomposed (``block_eigen``). Converged when a sweep moves the nodes by
-    at most ``tol`` in impulse units, sum_i |A_ii dv_i|. The sweep is a fixed-point map v -> G(v);
+    at most ``tol`` in impulse units, sum_i |A_ii dv_i|. A sweep that does not converge is followed, for
+    Coulomb friction and above ``coarse_min`` tolerances, by the coarse correction (``_coarse_correct``) of
+    the smooth modes it leaves behind. Sweep and correction are a fixed-point map v -> G(v);
     Anderson mixing over the last m = len(hist_f) - 1 residuals G(v) - v (type II, regularised normal
     equations) extrapolates the slow, smooth modes that the membrane's coupling leaves to a plain
     sweep, and is dropped whenever
