@@ -39,6 +39,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -87,10 +88,11 @@ S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_ROWS = range(9)  # 
 C_DT, C_TOL, C_MAX_SWEEPS, C_RUBBER, C_DAMPED, C_ORIGIN_Z, C_THETA, C_FRESH, C_NSTATE = range(9)
 C_ITER, C_SWEEPS, C_CAPPED, C_ROWS = 9, 10, 11, 12
 O_POS, O_FN, O_FRICTION, O_DISP = 0, 3, 4, 6
-T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC = 0, 3, 6, 7, 8, 9, 11
+T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC = 0, 3, 6, 7, 8, 9, 12
 # A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
 # correction: a correction there costs more than it saves (sweeps over the bench scene: 1x 3520, 3x 3479, 6x 4085).
 _COARSE_MIN = 3.0
+_PHASES = tuple(Phase(k) for k in range(4))  # by value
 _ANDERSON = 8  # Anderson mixing depth of the Gauss-Seidel solve: 8 halves the worst step's sweeps against 5
 
 
@@ -437,12 +439,10 @@ class SurfaceSolver:
         self._system: collections.OrderedDict[tuple[int, float], System] = collections.OrderedDict()
         self._factors: collections.OrderedDict[tuple[int, float, bytes], object] = collections.OrderedDict()
         self.factorisations = 0  # sparse LU factorisations so far (diagnostics, benchmarks)
-        self.iterations = 0  # active-set iterations or sweeps of the last step (diagnostics, benchmarks)
+        self._ref_iterations = 0
         self.reference = config.surface_solver == "active_set"
         self.tolerance = config.surface_tolerance
         self.max_sweeps = config.surface_max_sweeps
-        self.sweeps_total = 0  # Gauss-Seidel sweeps over all steps
-        self.capped_steps = 0  # steps whose Gauss-Seidel stopped at surface_max_sweeps, not at the tolerance
         # Fast path: node data, state and outputs in the bundle's gap order, for every cantilever, so a contact
         # set is a prefix and a step allocates nothing per node.
         b = bundle
@@ -459,7 +459,7 @@ class SurfaceSolver:
         self._ku = np.zeros(2 * size)  # K (p - r) after the last step, updated (recomputed every 1024 steps)
         self._hist = np.empty(2 * (_ANDERSON + 1) * 2 * size)  # Anderson history (residuals, iterates)
         self._out = np.zeros((size, 8))
-        self._totals = np.zeros(12)
+        self._totals = np.zeros(13)
         self._ctl = np.zeros(C_ROWS)
         self._ctl[C_TOL] = self.tolerance
         self._ctl[C_MAX_SWEEPS] = self.max_sweeps
@@ -495,7 +495,27 @@ class SurfaceSolver:
         self._ofd = np.zeros((3, nnz, 4))
         self._dg = np.zeros((3, size, 4))
         self._eig = np.zeros((size, 4))
+        self._kargs: tuple[Any, ...] = ()  # the kernel's arguments after the batch (``_advance``)
         self.reset()
+
+    @property
+    def iterations(self) -> int:
+        """Active-set iterations or Gauss-Seidel sweeps of the last step (diagnostics, benchmarks)."""
+        return self._ref_iterations if self.reference else int(self._ctl[C_ITER])
+
+    @iterations.setter
+    def iterations(self, value: int) -> None:
+        self._ref_iterations = value
+
+    @property
+    def sweeps_total(self) -> int:
+        """Gauss-Seidel sweeps over all steps."""
+        return int(self._ctl[C_SWEEPS])
+
+    @property
+    def capped_steps(self) -> int:
+        """Steps whose Gauss-Seidel stopped at surface_max_sweeps, not at the tolerance."""
+        return int(self._ctl[C_CAPPED])
 
     def reset(self) -> None:
         self.p = np.zeros((0, 2))  # free ends in the plate plane
@@ -612,20 +632,15 @@ class SurfaceSolver:
             )  # fmt: skip
             lvs.active(n, self._nact)
             self._sys_key = (n, dt)
-        lv = self._levels
-        assert lv is not None
-        ctl = self._ctl
-        ctl[C_DT] = dt
-        done = _advance(
-            stages, k, n, ctl, self._nodes, self.surface.fparams, self._cptr, self._ccol, self._ofd, self._dg,
-            self._eig, self._state, self._stuck, self._work, self._ku, self._b, self._hist, self._out, self._totals,
-            out, self._coarse, self._cmap, lv.agg, lv.off, self._nact, lv.ptr, lv.col, lv.up_map, lv.parent,
-            self._hv, self._hd, self._hr, self._hx,
-        )  # fmt: skip
-        self.iterations = int(ctl[C_ITER])
-        self.sweeps_total = int(ctl[C_SWEEPS])
-        self.capped_steps = int(ctl[C_CAPPED])
-        return int(done)
+            self._ctl[C_DT] = dt
+            # every buffer the kernel takes, gathered once per system (they are only replaced above)
+            self._kargs = (
+                self._ctl, self._nodes, s.fparams, self._cptr, self._ccol, self._ofd, self._dg, self._eig,
+                self._state, self._stuck, self._work, self._ku, self._b, self._hist, self._out, self._totals,
+                self._coarse, self._cmap, lvs.agg, lvs.off, self._nact, lvs.ptr, lvs.col, lvs.up_map, lvs.parent,
+                self._hv, self._hd, self._hr, self._hx,
+            )  # fmt: skip
+        return int(_advance(stages, k, n, out, *self._kargs))
 
     def _step_fast(self, stage: StageInput, dt: float, n: int) -> ContactState:
         """One step with the Gauss-Seidel solve: the batch kernel on a one-row batch, outputs in reused buffers."""
@@ -637,19 +652,20 @@ class SurfaceSolver:
         row[4] = stage.vy
         row[5] = stage.theta
         self._advance(self._row, 0, n, dt, self._batch_row)
-        tot = self._totals
-        br = self._batch_row[0]
+        tot = self._totals.copy()  # one copy, viewed by the state's vectors (T_INERTIA + 2 stays 0)
+        br = self._batch_row[0].tolist()
+        views = self._views
         return ContactState(
-            force=tot[T_FORCE : T_FORCE + 3].copy(),
-            moment=tot[T_MOMENT : T_MOMENT + 3].copy(),
-            contact_area=float(br[B_AREA]),
-            stick_ratio=float(br[B_STICK]),
-            phase=Phase(int(br[B_PHASE])),
+            force=tot[T_FORCE : T_FORCE + 3],
+            moment=tot[T_MOMENT : T_MOMENT + 3],
+            contact_area=br[B_AREA],
+            stick_ratio=br[B_STICK],
+            phase=_PHASES[int(br[B_PHASE])],
             n_contact=n,
-            nodes=self._node_views(n),
-            elastic_energy=float(br[B_ENERGY]),
+            nodes=views[1] if views is not None and views[0] == n else self._node_views(n),
+            elastic_energy=br[B_ENERGY],
             kinetic_energy=float(tot[T_KINETIC]),
-            inertial_force=np.array([tot[T_INERTIA], tot[T_INERTIA + 1], 0.0]),
+            inertial_force=tot[T_INERTIA : T_INERTIA + 3],
         )
 
     def _node_views(self, n: int) -> NodeArrays:
@@ -1908,6 +1924,7 @@ def _advance(
     stages: FloatArray,
     k0: int,
     n: int,
+    batch: FloatArray,
     ctl: FloatArray,
     nodes: FloatArray,
     fparams: FloatArray,
@@ -1924,7 +1941,6 @@ def _advance(
     hist: FloatArray,
     out: FloatArray,
     totals: FloatArray,
-    batch: FloatArray,
     coarse: bool,
     cmap: IntArray,
     agg: IntArray,
