@@ -1796,6 +1796,7 @@ def _prepare(
 @njit(cache=True, nogil=True)
 def _finish(
     n: int,
+    depth: float,
     sx: float,
     sy: float,
     origin_z: float,
@@ -1826,7 +1827,7 @@ def _finish(
     root = st[S_ROOT]
     friction = st[S_FRIC]
     area = nodes[N_AREA]
-    kn = nodes[N_KN]
+    gap = nodes[N_GAP]
     fn = work[W_FN]
     visc = work[W_VISC]
     k_c = work[W_KC]
@@ -1874,27 +1875,34 @@ def _finish(
         m_x += dy * f_n + origin_z * fy
         m_y -= origin_z * fx + dx * f_n
         m_z += dx * fy - dy * fx
-        if kn[i] > 0.0:
-            energy += 0.5 * f_n * f_n / kn[i]
+        energy += 0.5 * f_n * (depth - gap[i])  # 1/2 f_n^2 / k_n, f_n = k_n (d - g), without the division
         if rubber:
             ex = p[i, 0] - anchor[i, 0]
             ey = p[i, 1] - anchor[i, 1]
             energy += 0.5 * k_c[i] * (ex * ex + ey * ey)
-    # K u^{n+1} = K (p^n - r^{n+1}) + dt K v: only the moving nodes' columns; K is symmetric, so the block
-    # (c, i) is the transpose of (i, c)
+    # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (a gather; nothing to add while no node moves)
     kt = nodes[N_KT]
     kd = dg[1]
     ko = ofd[1]
+    moving = False
     for i in range(n):
-        vx = dt * v[i, 0]
-        vy = dt * v[i, 1]
-        if vx != 0.0 or vy != 0.0:
-            ku[2 * i] += kt[i] * vx + kd[i, 0] * vx + kd[i, 2] * vy
-            ku[2 * i + 1] += kt[i] * vy + kd[i, 1] * vx + kd[i, 3] * vy
+        if v[i, 0] != 0.0 or v[i, 1] != 0.0:
+            moving = True
+            break
+    if moving:
+        for i in range(n):
+            vx = dt * v[i, 0]
+            vy = dt * v[i, 1]
+            ax = kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
+            ay = kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
             for j in range(cptr[i], cptr[i + 1]):
                 c = ccol[j]
-                ku[2 * c] += ko[j, 0] * vx + ko[j, 2] * vy
-                ku[2 * c + 1] += ko[j, 1] * vx + ko[j, 3] * vy
+                ux = dt * v[c, 0]
+                uy = dt * v[c, 1]
+                ax += ko[j, 0] * ux + ko[j, 1] * uy
+                ay += ko[j, 2] * ux + ko[j, 3] * uy
+            ku[2 * i] += ax
+            ku[2 * i + 1] += ay
     for i in range(n):
         energy += 0.5 * ((p[i, 0] - root[i, 0]) * ku[2 * i] + (p[i, 1] - root[i, 1]) * ku[2 * i + 1])
     totals[T_FORCE] = f_x
@@ -2008,7 +2016,9 @@ def _advance(
         if sweeps > max_sweeps:
             ctl[C_CAPPED] += 1.0
         origin_z = ctl[C_ORIGIN_Z] - depth
-        energy = _finish(n, sx, sy, origin_z, dt, rubber, nodes, cptr, ccol, ofd, dg, st, stuck, work, out, totals, ku)
+        energy = _finish(
+            n, depth, sx, sy, origin_z, dt, rubber, nodes, cptr, ccol, ofd, dg, st, stuck, work, out, totals, ku
+        )
         ctl[C_NSTATE] = n
         row = batch[k]
         for q in range(3):
