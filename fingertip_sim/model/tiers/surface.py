@@ -92,6 +92,7 @@ T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC
 # A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
 # correction: a correction there costs more than it saves (sweeps over the bench scene: 1x 3520, 3x 3479, 6x 4085).
 _COARSE_MIN = 3.0
+_MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of the normal load
 _PHASES = tuple(Phase(k) for k in range(4))  # by value
 _ANDERSON = 8  # Anderson mixing depth of the Gauss-Seidel solve: 8 halves the worst step's sweeps against 5
 
@@ -1697,7 +1698,8 @@ def _prepare(
     work: FloatArray,
     b: FloatArray,
 ) -> float:
-    """Roots, normal forces, limits, the step's right-hand side and the warm start; returns sum of static limits.
+    """Roots, normal forces, limits, the step's right-hand side and the warm start; returns the force scale of
+    the stopping test: the sum of the static limits, at least ``_MIN_CAPACITY`` times the normal load.
 
     Nodes n_prev..n-1 have just touched down: unstrained at their roots, at rest, stuck (as the reference).
     b = M v^n - dt K (p^n - r^{n+1}) + dt C r', with r' = (r^{n+1} - r^n) / dt (C r' only if ``damped``).
@@ -1740,8 +1742,10 @@ def _prepare(
     gamma = fparams[P_GAMMA]
     viscous = fparams[P_VISCOUS]
     capacity = 0.0
+    load = 0.0
     for i in range(n):
         capacity += fs[i]
+        load += fn[i]
         work[W_LIMIT, i] = fs[i] if stuck[i] else fk[i]
         work[W_VISC, i] = viscous * area[i]
         work[W_KC, i] = fs[i] / gamma if rubber else 0.0
@@ -1790,7 +1794,9 @@ def _prepare(
                 by += co[j, 2] * dx + co[j, 3] * dy
         b[2 * i] = bx
         b[2 * i + 1] = by
-    return capacity
+    # the solve's force scale: at least a percent of the normal load, so that a (nearly) frictionless
+    # contact, whose capacity vanishes, still has a tolerance the sweeps can reach
+    return max(capacity, _MIN_CAPACITY * load)
 
 
 @njit(cache=True, nogil=True)
