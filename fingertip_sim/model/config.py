@@ -123,7 +123,8 @@ class FingertipConfig:
     )
     surface_tolerance: float = spec(
         1.0e-4, unit="", description="surface tier (gauss_seidel): stop when a sweep moves the nodes by less than "
-        "this fraction of the contact's friction capacity (sum of static limits)", low=0.0, high=1.0, low_open=True,
+        "this fraction of the contact's friction capacity (sum of static limits, at least 1 % of the normal load)",
+        low=0.0, high=1.0, low_open=True,
     )
     surface_max_sweeps: int = spec(
         2000, unit="", description="surface tier (gauss_seidel): sweep cap per step (steps reaching it are counted)",
