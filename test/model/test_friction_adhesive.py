@@ -113,7 +113,8 @@ def test_cof_falls_where_the_area_grows_more_slowly_than_the_load() -> None:
 def test_no_shear_no_area_reduction_and_the_forces_do_not_depend_on_it() -> None:
     plain = slide(hemisphere(), 1.0e-3, steps=150)
     shrunk = slide(hemisphere(shear_area_reduction=0.5), 1.0e-3, steps=150)
-    assert shrunk[0].contact_area == plain[0].contact_area  # type: ignore[attr-defined]
+    # summed in another order (its own loop), so equal to round-off
+    assert shrunk[0].contact_area == pytest.approx(plain[0].contact_area, rel=1e-12)  # type: ignore[attr-defined]
     for a, b in zip(plain, shrunk, strict=True):
         np.testing.assert_array_equal(a.force, b.force)  # type: ignore[attr-defined]
         assert a.stick_ratio == b.stick_ratio  # type: ignore[attr-defined]

@@ -262,9 +262,8 @@ def _sums(
             py[i] = y[i] + sy + uy
             uxr[i] = ux
             uyr[i] = uy
-    l0 = buf[R_L0]
     f_x = f_y = f_z = m_x = m_y = m_z = 0.0
-    stick_area = contact_area = sheared_area = energy = slip_energy = 0.0
+    stick_area = contact_area = energy = slip_energy = 0.0
     n_stick = 0
     for i in range(k):
         f_n = fn[i]
@@ -277,8 +276,6 @@ def _sums(
         w_n = f_n * c_n if q == 0.0 else 2.0 * column_energy(c_n, buf[R_KN, i], buf[R_L0, i], q)
         energy += w_n + fx * ux + fy * uy
         contact_area += area[i]
-        strain2 = (ux * ux + uy * uy) / (l0[i] * l0[i])
-        sheared_area += area[i] * max(0.0, 1.0 - shrink * strain2)
         st = stuck[i]
         stick_area += area[i] if st else 0.0
         n_stick += 1 if st else 0
@@ -300,7 +297,8 @@ def _sums(
     row[B_MOMENT + 1] = -(origin_z * f_x + m_y)
     row[B_MOMENT + 2] = m_z
     row[B_STICK] = stick_area / contact_area
-    row[B_AREA] = sheared_area if shrink != 0.0 else contact_area
+    # its own kernel: inlined here, even unexecuted, its loop slows the default's sums by ~20 %
+    row[B_AREA] = _sheared_area(k, buf, inv_kt, shrink) if shrink != 0.0 else contact_area
     if n_stick == k:
         row[B_PHASE] = 1.0  # Phase.STICK
     elif n_stick == 0:
@@ -309,6 +307,19 @@ def _sums(
         row[B_PHASE] = 2.0  # Phase.PARTIAL_SLIP
     row[B_NCONTACT] = k
     row[B_ENERGY] = 0.5 * (energy + gamma * slip_energy)
+
+
+@njit(cache=True, nogil=True)
+def _sheared_area(k: int, buf: FloatArray, inv_kt: FloatArray, shrink: float) -> float:
+    """sum a_i max(0, 1 - shrink (|u_i| / l0_i)^2) over the first k nodes: the shear-reduced contact area."""
+    area = buf[R_AREA]
+    l0 = buf[R_L0]
+    total = 0.0
+    for i in range(k):
+        ux = buf[R_FX, i] * inv_kt[i]
+        uy = buf[R_FY, i] * inv_kt[i]
+        total += area[i] * max(0.0, 1.0 - shrink * (ux * ux + uy * uy) / (l0[i] * l0[i]))
+    return total
 
 
 @njit(cache=True, nogil=True)
