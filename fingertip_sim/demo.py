@@ -36,9 +36,9 @@ from fingertip_sim.model.state import Phase
 from fingertip_sim.scene import DEFAULT_SCENE, load_scene
 
 PACKAGE, EXECUTABLE, NODE_NAME = "fingertip_sim", "fingertip_node", "fingertip_node"
-# The main job runs the per-node cantilever tier: it keeps up with 1 kHz on a small machine, while the
-# surface (FEM) tier, the model's default, runs slower than real time when sliding (bench/NODE_RATE.md).
-DEMO_TIER = "bundle"
+# The main job runs the node's default tier, the full model (FEM surface): it holds 1 kHz on this 2-core
+# machine (bench/NODE_RATE.md); `--tier bundle` is the lighter per-node tier.
+DEMO_TIER = "surface"
 
 
 def node_executable() -> str:
@@ -156,7 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scene's)")
     parser.add_argument(
         "--tier", default=DEMO_TIER,
-        help=f"model.tier for the node (default {DEMO_TIER}: the per-node tier that runs in real time here)",
+        help=f"model.tier for the node (default {DEMO_TIER}, the node's own default)",
     )
     parser.add_argument("--trace-period", type=float, default=0.1, help="simulated seconds between trace lines")
     args = parser.parse_args(argv)
