@@ -840,7 +840,9 @@ class SurfaceSolver:
         if free_nodes.size == 0:
             return v
         dofs = np.stack([2 * free_nodes, 2 * free_nodes + 1], axis=1).ravel()
-        key = (n, dt, level.tobytes() + angle.tobytes())
+        # rubber: the stuck nodes' contact springs dt^2 k_c enter the matrix, and k_c follows the normal forces
+        # (the depth), which change within one contact set: they are part of the key
+        key = (n, dt, level.tobytes() + angle.tobytes() + (k_c.tobytes() if self.rubber else b""))
 
         def build() -> object:
             extra = np.where(stuck, dt * dt * k_c, dt * visc)
