@@ -52,6 +52,12 @@ from fingertip_sim.studies.tradeoff import SCENES, Variant, lumped_gross_slip, r
 
 DT = 1e-3
 PHASES = ("press", "stick", "partial slip", "gross slip")
+_PHASE_LABELS = {Phase.STICK: "stick", Phase.PARTIAL_SLIP: "partial slip"}
+
+
+def phase_label(phase: Phase, pressing: bool) -> str:
+    """The row of ``PHASES`` a step is counted in: "press" while ``pressing``, else the phase it ended in."""
+    return "press" if pressing else _PHASE_LABELS.get(phase, "gross slip")
 
 
 def surface_run(spacing: float, solver: str, tolerance: float | None = None) -> dict[str, Any]:
@@ -72,14 +78,7 @@ def surface_run(spacing: float, solver: str, tolerance: float | None = None) -> 
         t = time.perf_counter()
         st = ft.step(stage, DT)
         el = time.perf_counter() - t
-        if k < 50:
-            phase = "press"
-        elif st.phase == Phase.STICK:
-            phase = "stick"
-        elif st.phase == Phase.PARTIAL_SLIP:
-            phase = "partial slip"
-        else:
-            phase = "gross slip"
+        phase = phase_label(st.phase, pressing=k < 50)
         by_phase[phase].append(el)
         sweeps[phase].append(solver_obj.iterations)
         curve.append((-st.force[0], st.stick_ratio))
@@ -165,14 +164,7 @@ def scene_run(spacing: float, reference: bool) -> dict[str, Any]:
         st = ft.step(stage, DT)
         el = time.perf_counter() - t
         n = st.n_contact
-        if n != n_prev:
-            phase = "press"
-        elif st.phase == Phase.STICK:
-            phase = "stick"
-        elif st.phase == Phase.PARTIAL_SLIP:
-            phase = "partial slip"
-        else:
-            phase = "gross slip"
+        phase = phase_label(st.phase, pressing=n != n_prev)
         n_prev = n
         by_phase[phase].append(1e6 * el)
         sweeps[phase].append(solver.iterations)
