@@ -32,9 +32,17 @@ Geometry, in the finger's own section frame (u toward the radial side, v dorsal,
   stiffening with rotation to the stiffer radial edge). ``modulus_factor`` is exp(kappa sin^2 psi).
 
 Torsional compliance (``effective_theta``): under a tangential load the finger rolls about its axial
-axis by c_roll times the rolling moment, theta_eff = theta + c_roll * M_roll with M_roll = -H F_x the
-moment of the tangential force (plate on finger, at the contact, H below the axis) that increases
-theta. A roll moves the touch point and the gap everywhere, so nodes at one edge of the contact lift
+axis by c_roll times the rolling moment, theta_eff = theta + c_roll * M_roll, M_roll the moment about
+the held axis of the plate's force on the finger that increases theta (``rolling_moment``). It has two
+parts. The tangential force F_x at the contact, H below the axis: -H F_x. And the normal force F_n,
+whose point of action is the touch point X0(theta_eff), off the axis by X0: -X0 F_n. The orientation
+theta is the finger's orientation under its normal load (the rig holds it there, as seed 001's support
+holds theta_0), so the spring balances -X0(theta) F_n at theta and only the change counts:
+-(X0(theta_eff) - X0(theta)) F_n. Rolling a section moves its touch point by dX0/dphi = R_f - H per
+radian (the support-function identity of a convex curve), so the normal load resists the roll with a
+geometric stiffness F_n (R_f - H): large where the pad is flat (R_f = a^2 / b = 11.9 mm against H = 6.1 mm
+at 0 deg for S1), small at 45 deg (7.9 against 7.0 mm), where the section is nearly round about its
+axis. A roll moves the touch point and the gap everywhere, so nodes at one edge of the contact lift
 off while new ones touch at the other: the trailing-edge lift seed 001 gives for its area changes.
 The tiers evaluate the gap at theta_eff.
 """
@@ -222,22 +230,28 @@ class Fingerpad:
         return float(np.min(g_t + t))
 
 
-def rolling_moment(force_x: float, axis_height: float) -> float:
-    """Moment [N m] about the finger's axial axis of a tangential force (plate on finger) at the contact.
+def rolling_moment(force_x: float, axis_height: float, normal_force: float = 0.0,
+                   touch_shift: float = 0.0) -> float:
+    """Moment [N m] about the finger's axial axis of the plate's force on the finger at the contact.
 
     Positive rolls toward larger theta. The contact lies ``axis_height`` H below the axis; a force +F_x
     there turns the section so that its bottom moves toward +x, which moves the touch point of a
-    positive-phi section back toward the palm: M_roll = -H F_x.
+    positive-phi section back toward the palm: -H F_x. The normal force F_n acts at the touch point,
+    ``touch_shift`` = X0(theta_eff) - X0(theta) further toward +x than where the rig's hold balances it
+    (module docstring): -F_n (X0(theta_eff) - X0(theta)), which resists the roll.
     """
-    return -axis_height * force_x
+    return -axis_height * force_x - normal_force * touch_shift
 
 
-def effective_theta(theta: float, force_x: float, axis_height: float, roll_compliance: float) -> float:
+def effective_theta(theta: float, force_x: float, axis_height: float, roll_compliance: float,
+                    normal_force: float = 0.0, touch_shift: float = 0.0) -> float:
     """theta_eff = theta + c_roll * M_roll (module docstring); c_roll in rad / (N m), clipped to +-89 deg."""
-    if not (math.isfinite(theta) and math.isfinite(force_x) and math.isfinite(roll_compliance)):
-        raise ValueError(f"theta = {theta!r}, force_x = {force_x!r}, roll_compliance = {roll_compliance!r} "
-                         "must be finite")
+    if not (math.isfinite(theta) and math.isfinite(force_x) and math.isfinite(roll_compliance)
+            and math.isfinite(normal_force) and math.isfinite(touch_shift)):
+        raise ValueError(f"theta = {theta!r}, force_x = {force_x!r}, roll_compliance = {roll_compliance!r}, "
+                         f"normal_force = {normal_force!r}, touch_shift = {touch_shift!r} must be finite")
     if roll_compliance < 0.0:
         raise ValueError(f"roll_compliance = {roll_compliance!r} rad/(N m) must be >= 0")
     limit = math.radians(89.0)
-    return min(max(theta + roll_compliance * rolling_moment(force_x, axis_height), -limit), limit)
+    moment = rolling_moment(force_x, axis_height, normal_force, touch_shift)
+    return min(max(theta + roll_compliance * moment, -limit), limit)

@@ -92,18 +92,40 @@ def test_rigid_pad_refuses_a_fully_compressed_column() -> None:
             ft.step(StageInput(depth=0.97 * ft.max_depth, x=1e-4 * k), DT)
 
 
-def test_roll_uses_the_previous_steps_tangential_force() -> None:
+def test_roll_uses_the_previous_steps_force_and_roll() -> None:
     cfg = pad(roll_compliance=5.0)
     ft = Fingertip(cfg)
     path = ft.solver._pad  # type: ignore[attr-defined]
     theta = math.radians(45.0)
-    fx = 0.0
+    fx = fz = 0.0
+    prev = theta
     for k in range(30):
         s = ft.step(StageInput(depth=2.0e-3, x=1e-4 * k, theta=theta), DT)
-        h = path._axis_height(theta)
-        assert path.theta_eff == pytest.approx(effective_theta(theta, fx, h, 5.0), abs=1e-15)
-        fx = float(s.force[0])
+        (x_prev, z_prev), x_held = path._touch(prev), path._touch(theta)[0]
+        expected = effective_theta(theta, fx, -z_prev, 5.0, fz, x_prev - x_held)
+        assert path.theta_eff == pytest.approx(expected, abs=1e-15)
+        fx, fz, prev = float(s.force[0]), float(s.force[2]), path.theta_eff
     assert fx < 0.0 and path.theta_eff > theta  # radial sliding (+x) rolls toward larger theta
+
+
+def test_normal_load_resists_the_roll_where_the_pad_is_flat() -> None:
+    """At 0 deg the rolled touch point moves out by (R_f - H) dphi, so the normal force's moment about the
+    held axis opposes the tangential one: the steady roll is -c H F_x / (1 + c F_n (R_f - H) dphi/dtheta),
+    about 10 % smaller here than the tangential moment alone would make it (fingerpad.rolling_moment)."""
+    c = 30.0
+    ft = Fingertip(pad(roll_compliance=c, mu_static=1.0, mu_kinetic=1.0))
+    path = ft.solver._pad  # type: ignore[attr-defined]
+    for k in range(300):
+        s = ft.step(StageInput(depth=2.0e-3, x=1e-4 * k), DT)
+    roll = path.theta_eff
+    fx, fz = float(s.force[0]), float(s.force[2])
+    shape = fingerpad_of(ft.config, 0.0)
+    h, r_f = shape.axis_height, shape.transverse_radius
+    dphi_dtheta = shape.minor / shape.major  # d phi / d theta at theta = 0
+    tangential_only = -c * h * fx
+    assert fx < -0.5 and fz > 0.5 and roll > 0.05  # gross slip, a roll of some degrees
+    assert roll == pytest.approx(tangential_only / (1.0 + c * fz * (r_f - h) * dphi_dtheta), rel=0.03)
+    assert roll < 0.95 * tangential_only
 
 
 def test_roll_lifts_the_trailing_edge_and_sets_the_sign_of_the_area_change() -> None:

@@ -143,6 +143,38 @@ def test_rolling_moment_and_effective_theta() -> None:
         effective_theta(0.0, 1.0, 0.006, -1.0)
 
 
+def test_normal_force_moment_resists_the_roll() -> None:
+    # the touch point of a section rolled toward larger theta moves toward +x, where the normal force's
+    # moment about the axis, -X0 F_n, turns it back: the normal load's part of the rolling moment
+    assert rolling_moment(0.0, 0.006, 1.0, 1.0e-3) == pytest.approx(-1.0e-3)
+    assert rolling_moment(-0.5, 0.006, 2.0, 1.0e-4) == pytest.approx(0.006 * 0.5 - 2.0 * 1.0e-4)
+    assert effective_theta(0.3, 0.0, 0.006, 10.0, 1.0, 1.0e-3) == pytest.approx(0.3 - 10.0 * 1.0e-3)
+    assert effective_theta(0.3, 0.0, 0.006, 10.0, 1.0, 0.0) == 0.3  # at the held orientation: balanced by the rig
+    with pytest.raises(ValueError, match="touch_shift"):
+        effective_theta(0.0, 0.0, 0.006, 1.0, 1.0, float("inf"))
+
+
+@pytest.mark.parametrize("theta_deg", [0.0, 15.0, 30.0, 45.0])
+def test_touch_point_moves_by_radius_minus_axis_height_per_radian_of_roll(theta_deg: float) -> None:
+    """dX0/dphi = R_f - H (the support-function identity): the lever the normal load gains as the finger
+    rolls, so F_n (R_f - H) is the geometric roll stiffness of the normal load (fingerpad docstring)."""
+    pad = Fingerpad(theta=math.radians(theta_deg))
+    h = 1e-5
+    lo, hi = pad.at(pad.theta - h), pad.at(pad.theta + h)
+    dx_dphi = (hi.touch_x - lo.touch_x) / (hi.phi - lo.phi)
+    assert dx_dphi == pytest.approx(pad.transverse_radius - pad.axis_height, rel=1e-6)
+    assert dx_dphi > 0.0  # the flat palmar side: rolling the finger moves its contact outward
+
+
+def test_geometric_roll_stiffness_falls_with_theta() -> None:
+    # S1: R_f - H is 5.8 mm at 0 deg and 0.8 mm at 45 deg (the section is nearly round about its axis there)
+    gaps = [Fingerpad(theta=math.radians(d)).transverse_radius - Fingerpad(theta=math.radians(d)).axis_height
+            for d in (0.0, 15.0, 30.0, 45.0)]
+    assert gaps[0] == pytest.approx(A * A / B - B, rel=1e-12)
+    assert all(x > y > 0.0 for x, y in itertools.pairwise(gaps))
+    assert gaps[3] == pytest.approx(0.8e-3, abs=0.05e-3)
+
+
 def test_positive_roll_moves_bottom_material_toward_minus_x() -> None:
     # the sign behind rolling_moment: a material point at the bottom of the section moves toward -x
     # when phi grows, so a +x force at the contact lowers theta

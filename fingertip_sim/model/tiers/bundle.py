@@ -34,9 +34,10 @@ its gap depends on theta, so the contact set is rebuilt and re-sorted when the o
 (bundles cached by theta, quantised to ``THETA_RESOLUTION``, so a constant theta costs one dict
 look-up), with each node's anchor and stick flag carried across by lattice index. The orientation used
 is theta_eff = theta + c_roll M_roll (``fingerpad.effective_theta``, the torsional roll) with M_roll from
-the *previous* step's tangential force: a one-step lag, at the 1-2.5 kHz of the node far faster than
-the roll's own dynamics. The roll is about the finger's axis, held by the rig, so rolling to theta_eff
-changes the pad's penetration by H(theta_eff) - H(theta) (H the axis height above the touch point);
+the *previous* step's force (tangential, and normal through the touch point's shift) and roll: a
+one-step lag, at the 1-2.5 kHz of the node far faster than the roll's own dynamics. The roll is about
+the finger's axis, held by the rig, so rolling to theta_eff changes the pad's penetration by
+H(theta_eff) - H(theta) (H the axis height above the touch point);
 the stage's depth is counted from first touch at the commanded theta. The finger's bulk compliance is
 in series (``tissue.local_depth``): the kernel gets the pad depth d with d + delta_b(F(d)) = delta.
 
@@ -513,6 +514,7 @@ class _FingerpadPath:
         self._current = first
         self._key_now = self._key(bundle.shape.theta)
         self.last_force_x = 0.0
+        self.last_force_z = 0.0
         self.theta_eff = bundle.shape.theta
         self.pad_depth = 0.0
 
@@ -520,12 +522,16 @@ class _FingerpadPath:
     def _key(theta: float) -> int:
         return round(theta / THETA_RESOLUTION)
 
-    def _axis_height(self, theta: float) -> float:
-        """H at the quantised ``theta`` (the orientation the bundles are built at) [m]."""
+    def _touch(self, theta: float) -> tuple[float, float]:
+        """(X0, -H): the touch point relative to the axis at the quantised ``theta`` (the bundles' orientation) [m]."""
         c = self.solver.config
         t = self._key(theta) * THETA_RESOLUTION
-        return -lowest_point(c.fingerpad_major, c.fingerpad_minor, section_angle(t, c.fingerpad_major,
-                                                                                  c.fingerpad_minor))[1]
+        return lowest_point(c.fingerpad_major, c.fingerpad_minor, section_angle(t, c.fingerpad_major,
+                                                                                c.fingerpad_minor))
+
+    def _axis_height(self, theta: float) -> float:
+        """H at the quantised ``theta`` (the orientation the bundles are built at) [m]."""
+        return -self._touch(theta)[1]
 
     def _make(self, theta: float, bundle: Bundle | None = None) -> _Oriented:
         b = bundle if bundle is not None else build_bundle(self.solver.config, theta)
@@ -537,6 +543,7 @@ class _FingerpadPath:
 
     def reset(self) -> None:
         self.last_force_x = 0.0
+        self.last_force_z = 0.0
 
     def max_stage_depth(self) -> float:
         o = self._current
@@ -600,8 +607,13 @@ class _FingerpadPath:
     def step(self, stage: StageInput, dt: float) -> ContactState:
         theta = stage.theta
         if self.roll > 0.0:
-            h = self._axis_height(theta)
-            theta_eff = effective_theta(theta, self.last_force_x, h, self.roll)
+            # the moment of the previous step's plate force about the held axis, at that step's roll: the
+            # tangential force H below the axis, the normal force at the touch point X0(theta_eff), counted
+            # from X0(theta) where the rig's hold balances it (fingerpad.rolling_moment)
+            x_prev, z_prev = self._touch(self.theta_eff)
+            x_held = self._touch(theta)[0]
+            theta_eff = effective_theta(theta, self.last_force_x, -z_prev, self.roll, self.last_force_z,
+                                        x_prev - x_held)
         else:
             theta_eff = theta
         new, old = self._orient(theta_eff)
@@ -627,5 +639,6 @@ class _FingerpadPath:
         self.pad_depth = d
         state = self.solver.kernel_step(StageInput(d, stage.x, stage.y, stage.vx, stage.vy, theta_eff), dt)
         self.last_force_x = float(state.force[0])
+        self.last_force_z = float(state.force[2])
         return state
 
