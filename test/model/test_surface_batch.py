@@ -104,8 +104,9 @@ def test_coarse_levels_are_prefixes_and_nest() -> None:
 
 
 def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential() -> None:
-    """In gross slip, the level-1 system assembled by the kernel equals P^T H P (P: aggregate indicators on the
-    sliding nodes, H the linearised Hessian), and the corrected velocities have a lower step potential."""
+    """The level-1 system assembled by the kernel equals P^T H P (P: aggregate indicators on the sliding nodes,
+    H the linearised Hessian), and the corrected velocities have a lower step potential: in gross slip from an
+    empty cache, then with a third of the nodes stuck and back (the cache's incremental updates)."""
     ft = make(node_spacing=0.5e-3)
     solver = ft.solver
     assert isinstance(solver, SurfaceSolver)
@@ -114,18 +115,17 @@ def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential(
     n = ft.bundle.n_in_contact(D)
     dt = 1e-3
     v0 = solver._state[sf.S_V, :n].copy()
-    stuck = solver._stuck[:n].copy()
-    assert not stuck.any()  # gross slip
+    assert not solver._stuck[:n].any()  # gross slip
     # perturb by a smooth field, as the slow modes a sweep leaves
     xy = solver._nodes[sf.N_X : sf.N_Y + 1, :n].T
-    v = v0 + 1e-4 * np.c_[np.cos(300.0 * xy[:, 1]), np.sin(200.0 * xy[:, 0])]
-    cptr, ccol, oa, diag = solver._cptr, solver._ccol, solver._ofd[0], solver._dg[0]
+    v_slip = v0 + 1e-4 * np.c_[np.cos(300.0 * xy[:, 1]), np.sin(200.0 * xy[:, 0])]
+    ncol, oa, diag = solver._ncol, solver._ofd[0], solver._dg[0]
     b = solver._b[: 2 * n]
     limit = solver._work[sf.W_LIMIT, :n]
     visc = solver._work[sf.W_VISC, :n]
     rows, cols, vals = [], [], []
     for i in range(n):
-        for c, blk in [(i, diag[i])] + [(int(ccol[j]), oa[j]) for j in range(cptr[i], cptr[i + 1])]:
+        for c, blk in [(i, diag[i])] + [(int(ncol[i, j]), oa[i, j]) for j in range(sf._WIDTH) if ncol[i, j] != i]:
             for q in range(2):
                 for r in range(2):
                     rows.append(2 * i + q)
@@ -142,26 +142,59 @@ def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential(
     assert lv is not None
     hv, hd = np.zeros_like(solver._hv), np.zeros_like(solver._hd)
     hr, hx = np.zeros_like(solver._hr), np.zeros_like(solver._hx)
-    u = v.copy()
-    sf._coarse_correct(
-        cptr, ccol, oa, diag, solver._cmap, b, u, limit, visc, dt, stuck, lv.agg, lv.off, solver._nact, lv.ptr,
-        lv.col, lv.up_map, lv.parent, hv, hd, hr, hx, np.zeros((4, n)),
-    )  # fmt: skip
-    speed = np.hypot(v[:, 0], v[:, 1])
-    d = v / speed[:, None]
-    w = dt * limit / speed
-    tangent = [w[i] * (np.eye(2) - np.outer(d[i], d[i])) + dt * visc[i] * np.eye(2) for i in range(n)]
-    h = a + sp.block_diag(tangent)
+    cfree = np.zeros(solver._cfree.shape, dtype=bool)  # empty cache: every node is added
     na = int(solver._nact[1])
-    p = sp.csr_matrix((np.ones(2 * n), (np.arange(2 * n), np.c_[2 * lv.agg[:n], 2 * lv.agg[:n] + 1].ravel())))
-    p.resize((2 * n, 2 * na))
-    expect = (p.T @ h @ p).toarray()
-    got = np.zeros((2 * na, 2 * na))
-    for k in range(na):
-        got[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = hd[k].reshape(2, 2)
-        for j in range(lv.ptr[k], lv.ptr[k + 1]):
-            c = int(lv.col[j])
-            if c < na:
-                got[2 * k : 2 * k + 2, 2 * c : 2 * c + 2] = hv[j].reshape(2, 2)
-    np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-12 * np.abs(expect).max())
-    assert potential(u) < potential(v)
+    every_third = np.arange(n) % 3 == 0
+    for stuck in (np.zeros(n, dtype=bool), every_third, np.zeros(n, dtype=bool)):
+        v = np.where(stuck[:, None], 0.0, v_slip)
+        u = v.copy()
+        sf._coarse_correct(
+            ncol, oa, diag, solver._cmap, b, u, limit, visc, dt, stuck, lv.agg, lv.off, solver._nact, lv.ptr,
+            lv.col, lv.up_map, lv.parent, hv, hd, hr, hx, np.zeros((4, n)), cfree,
+        )  # fmt: skip
+        free = ~stuck
+        speed = np.where(free, np.hypot(v[:, 0], v[:, 1]), 1.0)
+        d = v / speed[:, None]
+        w = dt * limit / speed
+        tangent = [w[i] * (np.eye(2) - np.outer(d[i], d[i])) + dt * visc[i] * np.eye(2) for i in range(n)]
+        h = a + sp.block_diag(tangent)
+        keep = np.repeat(free, 2).astype(float)
+        p = sp.csr_matrix((keep, (np.arange(2 * n), np.c_[2 * lv.agg[:n], 2 * lv.agg[:n] + 1].ravel())))
+        p.resize((2 * n, 2 * na))
+        expect = (p.T @ h @ p).toarray()
+        got = np.zeros((2 * na, 2 * na))
+        for k in range(na):
+            got[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = hd[k].reshape(2, 2)
+            for j in range(lv.ptr[k], lv.ptr[k + 1]):
+                c = int(lv.col[j])
+                if c < na:
+                    got[2 * k : 2 * k + 2, 2 * c : 2 * c + 2] = hv[j].reshape(2, 2)
+        np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-12 * np.abs(expect).max())
+        assert np.array_equal(cfree[:n], free)
+        assert potential(u) < potential(v)
+        assert np.all(u[stuck] == 0.0)
+
+
+@pytest.mark.parametrize(
+    "shape,spacing", [("hemisphere", 0.1e-3), ("hemisphere", 0.5e-3), ("hemisphere", 3e-3), ("cylinder", 0.1e-3)]
+)
+def test_every_mesh_fits_the_fixed_width_rows(shape: str, spacing: float) -> None:
+    """The kernels' neighbour loops have a fixed length (``_WIDTH``); the lattice meshes never need more."""
+    solver = Fingertip(FingertipConfig(tier="surface", shape=shape, node_spacing=spacing)).solver  # type: ignore[arg-type]
+    assert isinstance(solver, SurfaceSolver)
+    assert solver._membrane is not None
+    sf.check_width(solver._membrane)  # raises beyond the width
+    assert int(np.diff(solver._membrane.ptr).max()) - 1 <= sf._WIDTH
+
+
+def test_a_mesh_wider_than_the_rows_is_refused_by_name() -> None:
+    solver = make().solver
+    assert isinstance(solver, SurfaceSolver) and solver._membrane is not None
+    wide = solver._membrane
+    saved = wide.ptr.copy()
+    try:
+        wide.ptr[1:] = saved[1:] + np.arange(1, saved.size) * sf._WIDTH  # every row claims 8 more blocks
+        with pytest.raises(ValueError, match="neighbours; the surface tier handles at most 8"):
+            sf.check_width(wide)
+    finally:
+        wide.ptr[:] = saved

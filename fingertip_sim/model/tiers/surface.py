@@ -80,6 +80,7 @@ _PARALLEL = 0.01
 _ANGLES = 64
 _LEVEL_SLACK = 1
 _FACTOR_CACHE = 24
+_WIDTH = 8  # neighbours per row of the membrane's block pattern (a lattice's Delaunay mesh has at most 8)
 # Fast path buffers: rows of the packed node data, of the work array, columns of the outputs, totals.
 N_X, N_Y, N_GAP, N_AREA, N_KN, N_KT, N_MASS = range(7)
 W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_GX, W_GY, W_SPEED, W_TANGENT, W_ROWS = range(11)
@@ -102,6 +103,15 @@ def check_dt(dt: float) -> float:
     if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0.0:
         raise ValueError(f"dt = {dt!r} s must be finite and > 0")
     return float(dt)
+
+
+def check_width(membrane: PrefixMembrane) -> None:
+    """ValueError if a node of the membrane's mesh has more neighbours than the solver's rows hold (``_WIDTH``)."""
+    most = int(np.diff(membrane.ptr).max(initial=1)) - 1  # each row holds its diagonal block too
+    if most > _WIDTH:
+        raise ValueError(
+            f"the surface mesh has a node with {most} neighbours; the surface tier handles at most {_WIDTH}"
+        )
 
 
 def check_stage(stage: StageInput, bundle: Bundle) -> None:
@@ -479,25 +489,34 @@ class SurfaceSolver:
         if not self.reference:
             self._membrane = PrefixMembrane(self.surface.mesh, bundle.order, lame)
             self._levels = CoarseLevels(bundle.lattice_index()[o], self._membrane.ptr, self._membrane.idx)
-        lv = self._levels
-        self._coarse = not self.rubber and lv is not None
-        self._nact = np.zeros((lv.levels if lv else 0) + 1, dtype=np.int64)
-        self._cmap = np.zeros(0 if self._membrane is None else self._membrane.idx.size, dtype=np.int64)
-        self._hv = np.zeros((lv.blocks if lv else 0, 4))
-        self._hd = np.zeros((lv.total if lv else 0, 4))
-        self._hr = np.zeros((lv.total if lv else 0, 2))
-        self._hx = np.zeros((lv.total if lv else 0, 2))
-        # The system of the current contact set and dt (``_build_system``): A, K, C off-diagonal blocks in a
-        # compact block-CSR of the first n nodes, their diagonal blocks, and A's (+ dt c I) eigen-decomposition.
+        if self._membrane is not None:
+            check_width(self._membrane)
+        self._coarse = not self.rubber and self._levels is not None
+        self._coarse_buffers()
+        # The system of the current contact set and dt (``_build_system``): A, K, C off-diagonal blocks in
+        # fixed-width rows of the first n nodes, their diagonal blocks, and A's (+ dt c I) eigen-decomposition.
         self._sys_key: tuple[int, float] | None = None
-        self._cptr = np.zeros(size + 1, dtype=np.int32)
-        nnz = 0 if self._membrane is None else self._membrane.idx.size
-        self._ccol = np.zeros(nnz, dtype=np.int32)
-        self._ofd = np.zeros((3, nnz, 4))
+        self._ncol = np.zeros((size, _WIDTH), dtype=np.int32)
+        self._ofd = np.zeros((3, size, _WIDTH, 4))
         self._dg = np.zeros((3, size, 4))
         self._eig = np.zeros((size, 4))
         self._kargs: tuple[Any, ...] = ()  # the kernel's arguments after the batch (``_advance``)
         self.reset()
+
+    def _coarse_buffers(self) -> None:
+        """The coarse correction's buffers (``_coarse_correct``): hv and hd hold each level's Galerkin blocks and,
+        in their second halves, the level-1 blocks cached for the nodes that were free at the last correction
+        (``_cfree``)."""
+        lv = self._levels
+        blocks = lv.blocks if lv else 0
+        total = lv.total if lv else 0
+        self._cmap = np.zeros((2, self.surface.bundle.size, _WIDTH), dtype=np.int64)
+        self._nact = np.zeros((lv.levels if lv else 0) + 1, dtype=np.int64)
+        self._hv = np.zeros((2 * blocks, 4))
+        self._hd = np.zeros((2 * total, 4))
+        self._hr = np.zeros((total, 2))
+        self._hx = np.zeros((total, 2))
+        self._cfree = np.zeros(self.surface.bundle.size, dtype=np.bool_)
 
     @property
     def iterations(self) -> int:
@@ -612,34 +631,30 @@ class SurfaceSolver:
             s = self.surface
             if self._membrane is None:
                 self._membrane = PrefixMembrane(s.mesh, s.bundle.order, s.lame)
+                check_width(self._membrane)
             mem = self._membrane
-            if self._ccol.size != mem.idx.size:
-                self._ccol = np.zeros(mem.idx.size, dtype=np.int32)
-                self._ofd = np.zeros((3, mem.idx.size, 4))
             if self._levels is None:
                 self._levels = CoarseLevels(s.bundle.lattice_index()[s.bundle.order], mem.ptr, mem.idx)
+                self._coarse_buffers()
             lvs = self._levels
-            if self._cmap.size != mem.idx.size or self._hd.shape[0] != lvs.total:
-                self._cmap = np.zeros(mem.idx.size, dtype=np.int64)
-                self._nact = np.zeros(lvs.levels + 1, dtype=np.int64)
-                self._hv = np.zeros((lvs.blocks, 4))
-                self._hd = np.zeros((lvs.total, 4))
-                self._hr = np.zeros((lvs.total, 2))
-                self._hx = np.zeros((lvs.total, 2))
             mem.assemble(n)
             _build_system(
                 n, dt, self._nodes, s.friction.viscous, mem.ptr, mem.idx, mem.kb, mem.cb,
-                self._cptr, self._ccol, self._ofd, self._dg, self._eig, lvs.fine_map, self._cmap,
+                self._ncol, self._ofd, self._dg, self._eig, lvs.fine_map, self._cmap,
             )  # fmt: skip
             lvs.active(n, self._nact)
+            # the cached level-1 blocks were summed from the last system's blocks: start again from no free node
+            self._hv[lvs.blocks :] = 0.0
+            self._hd[lvs.total :] = 0.0
+            self._cfree[:] = False
             self._sys_key = (n, dt)
             self._ctl[C_DT] = dt
             # every buffer the kernel takes, gathered once per system (they are only replaced above)
             self._kargs = (
-                self._ctl, self._nodes, s.fparams, self._cptr, self._ccol, self._ofd, self._dg, self._eig,
+                self._ctl, self._nodes, s.fparams, self._ncol, self._ofd, self._dg, self._eig,
                 self._state, self._stuck, self._work, self._ku, self._b, self._hist, self._out, self._totals,
                 self._coarse, self._cmap, lvs.agg, lvs.off, self._nact, lvs.ptr, lvs.col, lvs.up_map, lvs.parent,
-                self._hv, self._hd, self._hr, self._hx,
+                self._hv, self._hd, self._hr, self._hx, self._cfree,
             )  # fmt: skip
         return int(_advance(stages, k, n, out, *self._kargs))
 
@@ -1082,8 +1097,7 @@ def _build_system(
     bidx: npt.NDArray[np.int32],
     kb: FloatArray,
     cb: FloatArray,
-    cptr: npt.NDArray[np.int32],
-    ccol: npt.NDArray[np.int32],
+    ncol: npt.NDArray[np.int32],
     ofd: FloatArray,
     dg: FloatArray,
     eig: FloatArray,
@@ -1092,18 +1106,19 @@ def _build_system(
 ) -> None:
     """The system of the first n nodes from the membrane's blocks (``PrefixMembrane``), O(blocks of n rows).
 
-    Off-diagonal blocks of A = M + dt C + dt^2 K, K_e and C_e (``ofd[0..2]``, (xx, xy, yx, yy)) in a compact
-    block-CSR (``cptr``, ``ccol``: the columns < n other than the row, sorted), the diagonal blocks likewise
+    Off-diagonal blocks of A = M + dt C + dt^2 K, K_e and C_e (``ofd[0..2]``, (n, _WIDTH, 4): (xx, xy, yx, yy)) in
+    rows of a fixed width (``ncol``: the columns < n other than the row, sorted, padded with the row itself and
+    zero blocks, so that every neighbour loop has the same length and unrolls), the diagonal blocks likewise
     (``dg[0..2]``; A's includes m_i + dt^2 k_t,i), and A's diagonal blocks plus the viscous friction's dt c A_i I
-    decomposed (``eig``, as ``block_eigen``).
+    decomposed (``eig``, as ``block_eigen``). ``cmap[0]``: each block's level-1 coarse block (``fine_map``),
+    ``cmap[1]``: the slot of block (c, i) in row c.
     """
     mass = nodes[N_MASS]
     kt = nodes[N_KT]
     area = nodes[N_AREA]
     dt2 = dt * dt
-    m = 0
     for i in range(n):
-        cptr[i] = m
+        m = 0
         for j in range(bptr[i], bptr[i + 1]):
             c = bidx[j]
             if c >= n:
@@ -1117,14 +1132,30 @@ def _build_system(
                 dg[0, i, 0] += shift
                 dg[0, i, 3] += shift
             else:
-                ccol[m] = c
-                cmap[m] = fine_map[j]
+                ncol[i, m] = c
+                cmap[0, i, m] = fine_map[j]
                 for q in range(4):
-                    ofd[0, m, q] = dt * cb[j, q] + dt2 * kb[j, q]
-                    ofd[1, m, q] = kb[j, q]
-                    ofd[2, m, q] = cb[j, q]
+                    ofd[0, i, m, q] = dt * cb[j, q] + dt2 * kb[j, q]
+                    ofd[1, i, m, q] = kb[j, q]
+                    ofd[2, i, m, q] = cb[j, q]
                 m += 1
-    cptr[n] = m
+        for k in range(m, _WIDTH):
+            ncol[i, k] = i
+            cmap[0, i, k] = 0
+            cmap[1, i, k] = k
+            for q in range(4):
+                ofd[0, i, k, q] = 0.0
+                ofd[1, i, k, q] = 0.0
+                ofd[2, i, k, q] = 0.0
+    for i in range(n):
+        for j in range(_WIDTH):
+            c = ncol[i, j]
+            if c == i:
+                continue
+            for q in range(_WIDTH):
+                if ncol[c, q] == i:
+                    cmap[1, i, j] = q
+                    break
     for i in range(n):
         cv = dt * viscous * area[i]
         ex, ey, d1, d2 = _eigen2(dg[0, i, 0] + cv, dg[0, i, 1], dg[0, i, 3] + cv)
@@ -1156,17 +1187,16 @@ def _slide(
         return rx * f, ry * f
     s = max(low, guess)
     for _ in range(60):
+        # Newton on F with one division: step = -F / F' multiplied through by (a1 a2)^3
         a1 = d1 * s + w
         a2 = d2 * s + w
-        inv = 1.0 / (a1 * a2)
-        i1 = a2 * inv
-        i2 = a1 * inv
-        g1 = q1 * i1 * i1
-        g2 = q2 * i2 * i2
-        step = (g1 + g2 - 1.0) / (2.0 * (g1 * d1 * i1 + g2 * d2 * i2))
+        a1s = a1 * a1
+        a2s = a2 * a2
+        pp = a1 * a2
+        step = pp * (q1 * a2s + q2 * a1s - pp * pp) / (2.0 * (q1 * d1 * a2s * a2 + q2 * d2 * a1s * a1))
         s = max(s + step, low)
-        # quadratic convergence: the error left after a step of relative size e is ~e^2
-        if abs(step) <= 1e-7 * s:
+        # quadratic convergence: a step of relative size e leaves an error of order e^2 (here <= ~1e-8)
+        if abs(step) <= 1e-4 * s:
             break
     a1 = d1 * s + w
     a2 = d2 * s + w
@@ -1178,8 +1208,7 @@ def _slide(
 
 @njit(cache=True, nogil=True)
 def _sweep(
-    cptr: npt.NDArray[np.int32],
-    ccol: npt.NDArray[np.int32],
+    ncol: npt.NDArray[np.int32],
     oa: FloatArray,
     diag: FloatArray,
     eig: FloatArray,
@@ -1196,8 +1225,8 @@ def _sweep(
     stuck: BoolArray,
 ) -> float:
     """One forward sweep of exact 2x2 block updates over the first n = len(v) nodes; returns
-    sum_i |A_ii dv_i| (impulse units). ``oa``: A's off-diagonal blocks in the compact block-CSR ``cptr``,
-    ``ccol``; ``diag``: its diagonal blocks (xx, xy, yx, yy)."""
+    sum_i |A_ii dv_i| (impulse units). ``oa``: A's off-diagonal blocks in the fixed-width rows of ``ncol``;
+    ``diag``: its diagonal blocks (xx, xy, yx, yy)."""
     n = v.shape[0]
     change = 0.0
     moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
@@ -1208,12 +1237,12 @@ def _sweep(
         tx = b[2 * i]
         ty = b[2 * i + 1]
         if moving > 0:
-            for j in range(cptr[i], cptr[i + 1]):
-                c = ccol[j]
+            for j in range(_WIDTH):
+                c = ncol[i, j]
                 ux = v[c, 0]
                 uy = v[c, 1]
-                tx -= oa[j, 0] * ux + oa[j, 1] * uy
-                ty -= oa[j, 2] * ux + oa[j, 3] * uy
+                tx -= oa[i, j, 0] * ux + oa[i, j, 1] * uy
+                ty -= oa[i, j, 2] * ux + oa[i, j, 3] * uy
         dxx = diag[i, 0]
         dxy = diag[i, 1]
         dyy = diag[i, 3]
@@ -1331,8 +1360,7 @@ def _coarse_residual(a: int, ptr: IntArray, col: IntArray, hv: FloatArray, hd: F
 
 @njit(cache=True, nogil=True)
 def _coarse_correct(
-    cptr: npt.NDArray[np.int32],
-    ccol: npt.NDArray[np.int32],
+    ncol: npt.NDArray[np.int32],
     oa: FloatArray,
     diag: FloatArray,
     cmap: IntArray,
@@ -1354,6 +1382,7 @@ def _coarse_correct(
     r: FloatArray,
     x: FloatArray,
     grad: FloatArray,
+    cfree: BoolArray,
 ) -> None:
     """One coarse correction of the sliding nodes' velocities (Coulomb): a V-cycle on the aggregates
     (``CoarseLevels``) for the step's potential linearised at v, then the step length that minimises that
@@ -1366,18 +1395,46 @@ def _coarse_correct(
     """
     n = v.shape[0]
     levels = off.shape[0] - 2
+    nb = hv.shape[0] // 2  # hv[nb + t], hd[na + a]: the cached level-1 blocks of the nodes free in ``cfree``
+    na = hd.shape[0] // 2
+    # The level-1 Galerkin blocks of A restricted to the free nodes change only where a node was freed or
+    # stuck since the last correction: add or remove those nodes' blocks (both (i, c) and (c, i)) in the cache.
+    for i in range(n):
+        free = not stuck[i]
+        if free == cfree[i]:
+            continue
+        sgn = 1.0 if free else -1.0
+        a = na + agg[i]
+        for q in range(4):
+            hd[a, q] += sgn * diag[i, q]
+        for j in range(_WIDTH):
+            c = ncol[i, j]
+            if c == i or not cfree[c]:
+                continue
+            for k in range(2):
+                r_e = i if k == 0 else c
+                e = j if k == 0 else cmap[1, i, j]
+                t = cmap[0, r_e, e]
+                if t >= 0:
+                    for q in range(4):
+                        hv[nb + t, q] += sgn * oa[r_e, e, q]
+                else:
+                    for q in range(4):
+                        hd[na - t - 1, q] += sgn * oa[r_e, e, q]
+        cfree[i] = free
     for lv in range(1, levels + 1):
+        cached = lv == 1
         for a in range(off[lv], off[lv] + nact[lv]):
             for q in range(4):
-                hd[a, q] = 0.0
+                hd[a, q] = hd[na + a, q] if cached else 0.0
             r[a, 0] = 0.0
             r[a, 1] = 0.0
             x[a, 0] = 0.0
             x[a, 1] = 0.0
             for j in range(ptr[a], ptr[a + 1]):
                 for q in range(4):
-                    hv[j, q] = 0.0
-    # The fine gradient (A v - b + dt (w d + c v)) and Hessian of the sliding nodes, summed into level 1.
+                    hv[j, q] = hv[nb + j, q] if cached else 0.0
+    # The fine gradient (A v - b + dt (w d + c v)) of the sliding nodes and their friction Hessians, into level 1.
     for i in range(n):
         if stuck[i]:
             continue
@@ -1386,20 +1443,12 @@ def _coarse_correct(
         gx = diag[i, 0] * vx + diag[i, 1] * vy - b[2 * i]
         gy = diag[i, 2] * vx + diag[i, 3] * vy - b[2 * i + 1]
         a = agg[i]
-        for j in range(cptr[i], cptr[i + 1]):
-            c = ccol[j]
+        for j in range(_WIDTH):
+            c = ncol[i, j]
             ux = v[c, 0]
             uy = v[c, 1]
-            gx += oa[j, 0] * ux + oa[j, 1] * uy
-            gy += oa[j, 2] * ux + oa[j, 3] * uy
-            if not stuck[c]:
-                t = cmap[j]
-                if t >= 0:
-                    for q in range(4):
-                        hv[t, q] += oa[j, q]
-                else:
-                    for q in range(4):
-                        hd[-t - 1, q] += oa[j, q]
+            gx += oa[i, j, 0] * ux + oa[i, j, 1] * uy
+            gy += oa[i, j, 2] * ux + oa[i, j, 3] * uy
         sp = math.sqrt(vx * vx + vy * vy)
         w = dt * limit[i] / sp
         cv = dt * visc[i]
@@ -1407,10 +1456,10 @@ def _coarse_correct(
         gy += (w + cv) * vy
         dx = vx / sp
         dy = vy / sp
-        hd[a, 0] += diag[i, 0] + cv + w * (1.0 - dx * dx)
-        hd[a, 1] += diag[i, 1] - w * dx * dy
-        hd[a, 2] += diag[i, 2] - w * dx * dy
-        hd[a, 3] += diag[i, 3] + cv + w * (1.0 - dy * dy)
+        hd[a, 0] += cv + w * (1.0 - dx * dx)
+        hd[a, 1] -= w * dx * dy
+        hd[a, 2] -= w * dx * dy
+        hd[a, 3] += cv + w * (1.0 - dy * dy)
         r[a, 0] -= gx
         r[a, 1] -= gy
         grad[0, i] = gx
@@ -1498,8 +1547,7 @@ def _coarse_correct(
 
 @njit(cache=True, nogil=True)
 def gauss_seidel(
-    cptr: npt.NDArray[np.int32],
-    ccol: npt.NDArray[np.int32],
+    ncol: npt.NDArray[np.int32],
     oa: FloatArray,
     diag: FloatArray,
     eig: FloatArray,
@@ -1533,6 +1581,7 @@ def gauss_seidel(
     hx: FloatArray,
     grad: FloatArray,
     coarse_min: float,
+    cfree: BoolArray,
 ) -> int:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped).
 
@@ -1543,7 +1592,7 @@ def gauss_seidel(
     viscous part. Each node's 2x2 block problem is solved exactly with its neighbours held (stick when
     the holding impulse is inside the disc, else slide, ``_slide``), so a sweep never increases the
     potential. ``oa`` (nnz, 4) holds A's off-diagonal blocks (xx, xy, yx, yy) in the compact block-CSR
-    of the contact set (``cptr``, ``ccol``, ``_build_system``), ``diag`` (n, 4) its diagonal blocks,
+    of the contact set (``ncol``, ``_build_system``), ``diag`` (n, 4) its diagonal blocks,
     ``eig`` those plus dt c_i I decomposed (``block_eigen``). Converged when a sweep moves the nodes by
     at most ``tol`` in impulse units, sum_i |A_ii dv_i|. A sweep that does not converge is followed, for
     Coulomb friction and above ``coarse_min`` tolerances, by the coarse correction (``_coarse_correct``) of
@@ -1579,13 +1628,13 @@ def gauss_seidel(
         for q in range(na):
             x[2 * q] = v[act[q], 0]
             x[2 * q + 1] = v[act[q], 1]
-        change = _sweep(cptr, ccol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
+        change = _sweep(ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
         if change <= tol:
             return sweep + 1
         if coarse and change > coarse_min * tol:
             _coarse_correct(
-                cptr, ccol, oa, diag, cmap, b, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
-                parent, hv, hd, hr, hx, grad,
+                ncol, oa, diag, cmap, b, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
+                parent, hv, hd, hr, hx, grad, cfree,
             )  # fmt: skip
         if m == 0:
             continue
@@ -1688,8 +1737,7 @@ def _prepare(
     dt: float,
     nodes: FloatArray,
     fparams: FloatArray,
-    cptr: npt.NDArray[np.int32],
-    ccol: npt.NDArray[np.int32],
+    ncol: npt.NDArray[np.int32],
     ofd: FloatArray,
     dg: FloatArray,
     damped: bool,
@@ -1773,12 +1821,12 @@ def _prepare(
             uy = p[i, 1] - root[i, 1]
             ax = kt[i] * ux + kd[i, 0] * ux + kd[i, 1] * uy
             ay = kt[i] * uy + kd[i, 2] * ux + kd[i, 3] * uy
-            for j in range(cptr[i], cptr[i + 1]):
-                c = ccol[j]
+            for j in range(_WIDTH):
+                c = ncol[i, j]
                 ux = p[c, 0] - root[c, 0]
                 uy = p[c, 1] - root[c, 1]
-                ax += ko[j, 0] * ux + ko[j, 1] * uy
-                ay += ko[j, 2] * ux + ko[j, 3] * uy
+                ax += ko[i, j, 0] * ux + ko[i, j, 1] * uy
+                ay += ko[i, j, 2] * ux + ko[i, j, 3] * uy
         ku[2 * i] = ax
         ku[2 * i + 1] = ay
         bx = mass[i] * v[i, 0] - dt * ax
@@ -1788,12 +1836,12 @@ def _prepare(
             dy = root[i, 1] - root_prev[i, 1]
             bx += cd[i, 0] * dx + cd[i, 1] * dy
             by += cd[i, 2] * dx + cd[i, 3] * dy
-            for j in range(cptr[i], cptr[i + 1]):
-                c = ccol[j]
+            for j in range(_WIDTH):
+                c = ncol[i, j]
                 dx = root[c, 0] - root_prev[c, 0]
                 dy = root[c, 1] - root_prev[c, 1]
-                bx += co[j, 0] * dx + co[j, 1] * dy
-                by += co[j, 2] * dx + co[j, 3] * dy
+                bx += co[i, j, 0] * dx + co[i, j, 1] * dy
+                by += co[i, j, 2] * dx + co[i, j, 3] * dy
         b[2 * i] = bx
         b[2 * i + 1] = by
     # the solve's force scale: at least a percent of the normal load, so that a (nearly) frictionless
@@ -1811,8 +1859,7 @@ def _finish(
     dt: float,
     rubber: bool,
     nodes: FloatArray,
-    cptr: npt.NDArray[np.int32],
-    ccol: npt.NDArray[np.int32],
+    ncol: npt.NDArray[np.int32],
     ofd: FloatArray,
     dg: FloatArray,
     st: FloatArray,
@@ -1821,8 +1868,10 @@ def _finish(
     out: FloatArray,
     totals: FloatArray,
     ku: FloatArray,
+    write_nodes: bool,
 ) -> float:
-    """Advance the free ends, move sliding rubber anchors, fill the outputs and totals; returns the elastic energy.
+    """Advance the free ends, move sliding rubber anchors, fill the totals (and the per-node ``out`` if
+    ``write_nodes``: a batch needs them after its last step only); returns the elastic energy.
 
     Energy: normal springs 1/2 f_n^2 / k_n, cantilevers and membrane 1/2 u^T K u with u = p - r, and the
     rubber contact springs 1/2 k_c |p - anchor|^2. Updates ``ku`` to K u^{n+1} for the next step.
@@ -1836,41 +1885,50 @@ def _finish(
     friction = st[S_FRIC]
     area = nodes[N_AREA]
     gap = nodes[N_GAP]
+    mass = nodes[N_MASS]
     fn = work[W_FN]
     visc = work[W_VISC]
     k_c = work[W_KC]
-    for i in range(n):
-        p[i, 0] += dt * v[i, 0]
-        p[i, 1] += dt * v[i, 1]
-        if rubber:
-            if not stuck[i] and k_c[i] > 0.0:
-                # the contact spring carries exactly the sliding force (viscous part excluded)
-                anchor[i, 0] = p[i, 0] + (friction[i, 0] + visc[i] * v[i, 0]) / k_c[i]
-                anchor[i, 1] = p[i, 1] + (friction[i, 1] + visc[i] * v[i, 1]) / k_c[i]
-        else:
-            anchor[i, 0] = p[i, 0]
-            anchor[i, 1] = p[i, 1]
-        root_prev[i, 0] = root[i, 0]
-        root_prev[i, 1] = root[i, 1]
     f_x = f_y = f_z = m_x = m_y = m_z = 0.0
     stick_area = contact_area = 0.0
     n_stick = 0
     energy = 0.0
+    i_x = i_y = kinetic = 0.0
+    moving = False
     for i in range(n):
+        vx = v[i, 0]
+        vy = v[i, 1]
+        moving = moving or vx != 0.0 or vy != 0.0
+        px = p[i, 0] + dt * vx
+        py = p[i, 1] + dt * vy
+        p[i, 0] = px
+        p[i, 1] = py
         fx = friction[i, 0]
         fy = friction[i, 1]
+        if rubber:
+            if not stuck[i] and k_c[i] > 0.0:
+                # the contact spring carries exactly the sliding force (viscous part excluded)
+                anchor[i, 0] = px + (fx + visc[i] * vx) / k_c[i]
+                anchor[i, 1] = py + (fy + visc[i] * vy) / k_c[i]
+            ex = px - anchor[i, 0]
+            ey = py - anchor[i, 1]
+            energy += 0.5 * k_c[i] * (ex * ex + ey * ey)
+        else:
+            anchor[i, 0] = px
+            anchor[i, 1] = py
+        root_prev[i, 0] = root[i, 0]
+        root_prev[i, 1] = root[i, 1]
         f_n = fn[i]
-        ux = p[i, 0] - root[i, 0]
-        uy = p[i, 1] - root[i, 1]
-        row = out[i]
-        row[O_POS] = p[i, 0]
-        row[O_POS + 1] = p[i, 1]
-        row[O_POS + 2] = 0.0
-        row[O_FN] = f_n
-        row[O_FRICTION] = fx
-        row[O_FRICTION + 1] = fy
-        row[O_DISP] = ux
-        row[O_DISP + 1] = uy
+        if write_nodes:
+            row = out[i]
+            row[O_POS] = px
+            row[O_POS + 1] = py
+            row[O_POS + 2] = 0.0
+            row[O_FN] = f_n
+            row[O_FRICTION] = fx
+            row[O_FRICTION + 1] = fy
+            row[O_DISP] = px - root[i, 0]
+            row[O_DISP + 1] = py - root[i, 1]
         contact_area += area[i]
         if stuck[i]:
             stick_area += area[i]
@@ -1878,41 +1936,38 @@ def _finish(
         f_x += fx
         f_y += fy
         f_z += f_n
-        dx = p[i, 0] - sx
-        dy = p[i, 1] - sy
+        dx = px - sx
+        dy = py - sy
         m_x += dy * f_n + origin_z * fy
         m_y -= origin_z * fx + dx * f_n
         m_z += dx * fy - dy * fx
         energy += 0.5 * f_n * (depth - gap[i])  # 1/2 f_n^2 / k_n, f_n = k_n (d - g), without the division
-        if rubber:
-            ex = p[i, 0] - anchor[i, 0]
-            ey = p[i, 1] - anchor[i, 1]
-            energy += 0.5 * k_c[i] * (ex * ex + ey * ey)
-    # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (a gather; nothing to add while no node moves)
+        m = mass[i]
+        i_x += m * (vx - v_old[i, 0])
+        i_y += m * (vy - v_old[i, 1])
+        kinetic += 0.5 * m * (vx * vx + vy * vy)
+    # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (a gather; nothing to add while no node moves),
+    # and the cantilevers' and membrane's energy 1/2 u^T K u from it
     kt = nodes[N_KT]
     kd = dg[1]
     ko = ofd[1]
-    moving = False
     for i in range(n):
-        if v[i, 0] != 0.0 or v[i, 1] != 0.0:
-            moving = True
-            break
-    if moving:
-        for i in range(n):
+        kx = ku[2 * i]
+        ky = ku[2 * i + 1]
+        if moving:
             vx = dt * v[i, 0]
             vy = dt * v[i, 1]
-            ax = kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
-            ay = kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
-            for j in range(cptr[i], cptr[i + 1]):
-                c = ccol[j]
+            kx += kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
+            ky += kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
+            for j in range(_WIDTH):
+                c = ncol[i, j]
                 ux = dt * v[c, 0]
                 uy = dt * v[c, 1]
-                ax += ko[j, 0] * ux + ko[j, 1] * uy
-                ay += ko[j, 2] * ux + ko[j, 3] * uy
-            ku[2 * i] += ax
-            ku[2 * i + 1] += ay
-    for i in range(n):
-        energy += 0.5 * ((p[i, 0] - root[i, 0]) * ku[2 * i] + (p[i, 1] - root[i, 1]) * ku[2 * i + 1])
+                kx += ko[i, j, 0] * ux + ko[i, j, 1] * uy
+                ky += ko[i, j, 2] * ux + ko[i, j, 3] * uy
+            ku[2 * i] = kx
+            ku[2 * i + 1] = ky
+        energy += 0.5 * ((p[i, 0] - root[i, 0]) * kx + (p[i, 1] - root[i, 1]) * ky)
     totals[T_FORCE] = f_x
     totals[T_FORCE + 1] = f_y
     totals[T_FORCE + 2] = f_z
@@ -1922,13 +1977,6 @@ def _finish(
     totals[T_STICK_AREA] = stick_area
     totals[T_CONTACT_AREA] = contact_area
     totals[T_N_STICK] = n_stick
-    i_x = i_y = kinetic = 0.0
-    mass = nodes[N_MASS]
-    for i in range(n):
-        m = mass[i]
-        i_x += m * (v[i, 0] - v_old[i, 0])
-        i_y += m * (v[i, 1] - v_old[i, 1])
-        kinetic += 0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
     totals[T_INERTIA] = i_x / dt
     totals[T_INERTIA + 1] = i_y / dt
     totals[T_KINETIC] = kinetic
@@ -1944,8 +1992,7 @@ def _advance(
     ctl: FloatArray,
     nodes: FloatArray,
     fparams: FloatArray,
-    cptr: npt.NDArray[np.int32],
-    ccol: npt.NDArray[np.int32],
+    ncol: npt.NDArray[np.int32],
     ofd: FloatArray,
     dg: FloatArray,
     eig: FloatArray,
@@ -1970,6 +2017,7 @@ def _advance(
     hd: FloatArray,
     hr: FloatArray,
     hx: FloatArray,
+    cfree: BoolArray,
 ) -> int:
     """Steps k0, k0 + 1, ... of ``stages`` while the contact set is the first n nodes (``_build_system``'s);
     returns the first row not done. Row k of ``batch`` gets the step's outputs (``BATCH_COLUMNS``), ``out``
@@ -2009,24 +2057,27 @@ def _advance(
         ctl[C_FRESH] = fresh % 1024
         same = n_prev == n and n_state == n and theta == ctl[C_THETA] and fresh % 1024 != 0
         capacity = _prepare(
-            n, n_prev, depth, sx, sy, cth, sth, dt, nodes, fparams, cptr, ccol, ofd, dg, damped and not same, same,
+            n, n_prev, depth, sx, sy, cth, sth, dt, nodes, fparams, ncol, ofd, dg, damped and not same, same,
             ku, st, stuck, work, b,
         )  # fmt: skip
         ctl[C_THETA] = theta
         sweeps = gauss_seidel(
-            cptr, ccol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
+            ncol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
             work[W_KC, :n], st[S_E0, :n], dt, rubber, ctl[C_TOL] * capacity * dt, max_sweeps, hist_f, hist_g,
             st[S_FRIC, :n], stuck[:n], coarse, cmap, agg, off, nact, cl_ptr, cl_col, up_map, parent, hv, hd, hr, hx,
-            work[W_GX : W_TANGENT + 1], _COARSE_MIN,
+            work[W_GX : W_TANGENT + 1], _COARSE_MIN, cfree,
         )  # fmt: skip
         ctl[C_ITER] = min(sweeps, max_sweeps)
         ctl[C_SWEEPS] += min(sweeps, max_sweeps)
         if sweeps > max_sweeps:
             ctl[C_CAPPED] += 1.0
         origin_z = ctl[C_ORIGIN_Z] - depth
+        # the per-node outputs are read after the kernel returns: only the last step of this contact set writes them
+        last = k + 1 == stages.shape[0] or not (depth_lo < stages[k + 1, 0] <= depth_hi)
         energy = _finish(
-            n, depth, sx, sy, origin_z, dt, rubber, nodes, cptr, ccol, ofd, dg, st, stuck, work, out, totals, ku
-        )
+            n, depth, sx, sy, origin_z, dt, rubber, nodes, ncol, ofd, dg, st, stuck, work, out, totals, ku,
+            last,
+        )  # fmt: skip
         ctl[C_NSTATE] = n
         row = batch[k]
         for q in range(3):
