@@ -187,3 +187,80 @@ def test_seed002_study_writes_a_row_per_table_row(tmp_path: Path) -> None:
         assert verdict.split("CoF rubber")[0].count(f"{t['force']:g} N") == 1  # each row judged, once
     # the rubber law's 0.12 N miss is seed 002's own K N^(2/3) miss (-12.6 %), whatever the contact
     assert "**outside** at 0.12 N (-12.6 %)" in verdict.split("CoF rubber")[1].split("CoF adhesive")[0]
+
+
+# a document as docs/fingerpad.md is laid out: hand-written text around the two generators' blocks, with
+# the things a careless rewrite loses (non-ASCII, trailing spaces, blank lines, no final newline)
+HAND_HEAD = "Hand-written preface — kept.  \n\n"
+HAND_MIDDLE = "\n\n## Known differences (hand-written)\n\nθ_eff rolls; µ-law table:\n\n| a | b |\n|---|---|\n\n\n"
+HAND_TAIL = "\n\n### Another hand-written section\n\nno final newline"
+
+
+def _document(calibrate_body: str, study_body: str) -> str:
+    from fingertip_sim.commands import calibrate as cmd
+    from fingertip_sim.commands import fingerpad_study as study
+
+    return (HAND_HEAD + f"{cmd.BEGIN}\n{calibrate_body}\n{cmd.END}" + HAND_MIDDLE
+            + f"{study.BEGIN}\n{study_body}\n{study.END}" + HAND_TAIL)
+
+
+def test_write_generated_replaces_only_its_block(tmp_path: Path) -> None:
+    from fingertip_sim.commands import calibrate as cmd
+    from fingertip_sim.commands import fingerpad_study as study
+
+    doc = tmp_path / "fingerpad.md"
+    doc.write_text(_document("# old head\nold numbers\n", "## Sliding\nold sliding\n"))
+    cmd.write_generated(doc, cmd.BEGIN, cmd.END, "# new head\nnew numbers\n", first=True)
+    assert doc.read_text() == _document("# new head\nnew numbers\n", "## Sliding\nold sliding\n")
+    study.write_section(tmp_path, "## Sliding\nnew sliding\n")
+    expected = _document("# new head\nnew numbers\n", "## Sliding\nnew sliding\n")
+    assert doc.read_text() == expected
+    study.write_section(tmp_path, "## Sliding\nnew sliding\n")  # a rerun changes nothing
+    assert doc.read_bytes() == expected.encode()
+    # without its markers a block goes on top (first) or at the end; the file's text is not touched
+    bare = tmp_path / "bare.md"
+    bare.write_text("hand\n")
+    cmd.write_generated(bare, cmd.BEGIN, cmd.END, "gen", first=True)
+    assert bare.read_text() == f"{cmd.BEGIN}\ngen\n{cmd.END}\n\nhand\n"
+    bare.write_text("hand")
+    cmd.write_generated(bare, cmd.BEGIN, cmd.END, "gen")
+    assert bare.read_text() == f"hand\n\n{cmd.BEGIN}\ngen\n{cmd.END}\n"
+    cmd.write_generated(tmp_path / "new" / "x.md", cmd.BEGIN, cmd.END, "gen")
+    assert (tmp_path / "new" / "x.md").read_text() == f"{cmd.BEGIN}\ngen\n{cmd.END}\n"
+
+
+@pytest.mark.parametrize("broken", ["{b}\nx\n", "x\n{e}\n", "{e}\nx\n{b}\n", "{b}\n{e}\n{b}\n{e}\n"])
+def test_write_generated_refuses_ambiguous_markers(tmp_path: Path, broken: str) -> None:
+    from fingertip_sim.commands import calibrate as cmd
+
+    doc = tmp_path / "fingerpad.md"
+    text = "hand\n" + broken.format(b=cmd.BEGIN, e=cmd.END)
+    doc.write_text(text)
+    with pytest.raises(ValueError, match="fix the markers by hand"):
+        cmd.write_generated(doc, cmd.BEGIN, cmd.END, "gen")
+    assert doc.read_text() == text  # nothing written
+
+
+@needs_reference
+def test_predict_keeps_the_sliding_section_and_hand_written_text(tmp_path: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    from fingertip_sim.commands import calibrate as cmd
+
+    # seed 002's area fits are the expensive part and are tested above; here only where the text goes
+    monkeypatch.setattr(cmd, "seed002_study", lambda *a, **k: ("SEED 002 STUB\n", tmp_path / "figures" / "s.png"))
+    params = tmp_path / "pad.yaml"
+    cal.write_ros_yaml(PAD, params, "test pad")
+    doc = tmp_path / "fingerpad.md"
+    before = _document("# old head\nold numbers\n", "## Sliding\nold sliding\n")
+    doc.write_text(before)
+    status = main(["calibrate", "--predict", "--params", str(params), "--docs", str(tmp_path), "--angles", "0",
+                   "--reference", str(REFERENCE), "--quiet"])
+    assert status == 0
+    after = doc.read_text()
+    head, _, rest = after.partition(cmd.BEGIN)
+    block, _, tail = rest.partition(cmd.END)
+    assert head == HAND_HEAD
+    assert tail == before.partition(cmd.END)[2]  # Known differences, the sliding block, the rest: verbatim
+    assert block.startswith("\n# The human fingerpad: calibration and predictions\n")
+    assert "SEED 002 STUB" in block and "old numbers" not in block
+    assert "previous step's tangential and normal" in block

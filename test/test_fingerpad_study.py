@@ -133,6 +133,11 @@ def test_write_section_replaces_its_block(tmp_path: Path) -> None:
     text = (tmp_path / "fingerpad.md").read_text()
     assert text.count(BEGIN) == 1 and text.count(END) == 1
     assert "second" in text and "first" not in text and text.startswith("# Head\n\ntext\n")
+    # hand-written text after the block (docs/fingerpad.md's Known differences) is kept byte for byte
+    tail = "\n\n## Known differences (hand-written)\n\nθ_eff  \n\n\nno final newline"
+    (tmp_path / "fingerpad.md").write_text(text.rstrip("\n") + tail)
+    write_section(tmp_path, "third")
+    assert (tmp_path / "fingerpad.md").read_text() == f"# Head\n\ntext\n\n{BEGIN}\nthird\n{END}{tail}"
 
 
 @needs_reference

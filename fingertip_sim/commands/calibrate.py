@@ -12,8 +12,9 @@ and area-force laws at every angle of ``--angles`` (fitted with seed 001's power
 seed 002's Table 1 is matched after calibrating on area alone (``--seed002-fit``: by default the tissue,
 then the fingerpad geometry within an adult index finger's ranges, since seed 002's finger is not S1;
 ``--seed002-also``: a second fit with more parameters freed, as a sensitivity), its CoF predicted by
-rubber friction with K = ``--rubber-k`` and by the adhesive law on the same contact. Writes
-``docs/fingerpad.md`` and its figures.
+rubber friction with K = ``--rubber-k`` and by the adhesive law on the same contact. Writes its block
+of ``docs/fingerpad.md`` (between its markers, ``write_generated``: the sliding section of
+``fingertip-sim fingerpad-study`` and hand-written text outside the markers are kept) and its figures.
 """
 
 from __future__ import annotations
@@ -44,6 +45,39 @@ HELD_OUT = (15.0, 30.0)
 # seed 002's area-only fit: the tissue, then the geometry of a finger that is not S1 (cal.SEED002_GEOMETRY_BOUNDS)
 SEED002_MATERIAL = ("youngs_modulus", "tissue_exponent")
 SEED002_FIT = ",".join((*SEED002_MATERIAL, *cal.SEED002_GEOMETRY_BOUNDS))
+# the block of docs/fingerpad.md this command writes (write_generated); text outside it is kept verbatim
+BEGIN = "<!-- calibrate: begin (written by fingertip-sim calibrate, predict mode) -->"
+END = "<!-- calibrate: end -->"
+
+
+def write_generated(path: Path, begin: str, end: str, body: str, *, first: bool = False) -> Path:
+    """Write ``body`` between the markers ``begin`` and ``end`` of ``path``, keeping every other byte.
+
+    Each generator of a document owns one marker pair and rewrites only the text between its markers
+    (``begin``, a newline, ``body``, a newline, ``end``), so hand-written text anywhere else, and the
+    blocks of other generators, survive a regeneration byte for byte. A file without the markers (or no
+    file) gets the block at its top (``first``) or end. Markers that occur more than once, or one
+    without the other, or out of order, raise ValueError: guessing which text is generated could delete
+    hand-written text.
+    """
+    old = path.read_text() if path.exists() else ""
+    block = f"{begin}\n{body}\n{end}"
+    n_begin, n_end = old.count(begin), old.count(end)
+    if n_begin == n_end == 1 and old.index(begin) < old.index(end):
+        new = old[: old.index(begin)] + block + old[old.index(end) + len(end):]
+    elif n_begin == n_end == 0:
+        if not old:
+            new = block + "\n"
+        elif first:
+            new = block + "\n\n" + old
+        else:
+            new = old + ("" if old.endswith("\n") else "\n") + "\n" + block + "\n"
+    else:
+        raise ValueError(f"{path}: expected one {begin!r} before one {end!r}, found {n_begin} and {n_end}"
+                         + (" out of order" if n_begin == n_end == 1 else "") + "; fix the markers by hand")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(new)
+    return path
 
 
 def register(sub: Any) -> None:
@@ -468,14 +502,8 @@ def run_predict(args: argparse.Namespace) -> int:
         "\n![seed 002](figures/fingerpad_seed002.png)\n",
         MODEL_NOTES,
     ]
-    out = docs / "fingerpad.md"
-    docs.mkdir(parents=True, exist_ok=True)
-    previous = out.read_text() if out.exists() else ""
-    from fingertip_sim.commands.fingerpad_study import BEGIN, END
-
-    if BEGIN in previous and END in previous:  # keep the sliding section of `fingertip-sim fingerpad-study`
-        text.append("\n" + previous[previous.index(BEGIN): previous.index(END) + len(END)] + "\n")
-    out.write_text("".join(text))
+    # only this command's block: the sliding section (fingerpad-study) and hand-written text stay as they are
+    out = write_generated(docs / "fingerpad.md", BEGIN, END, "".join(text), first=True)
     print(table)
     print(s002)
     print(f"wrote {out}, {', '.join(str(p) for p in [*figs, fig002])}")
@@ -515,8 +543,9 @@ MODEL_NOTES = """
   `tissue.local_depth`, as in the calibration's forward model; the facade's depth limit is the stage
   depth of 50 N), the orientation live from `StageInput.theta` (`~/cmd/orientation`: the contact set
   rebuilt and re-sorted per theta, cached at 0.05 deg resolution, state carried by lattice index) and
-  the torsional roll theta_eff = theta + c_roll M_roll from the previous step's tangential force (see the
-  sliding section below). Cost: about 0.7 ms per step at the default 0.25 mm spacing through seed 001's
+  the torsional roll theta_eff = theta + c_roll M_roll from the previous step's tangential and normal
+  force (the normal force's moment about the held axis, through the touch point's shift, resists the
+  roll; see the sliding section below). Cost: about 0.7 ms per step at the default 0.25 mm spacing through seed 001's
   sliding scene (the bulk solve and the bundle rebuilds while theta_eff moves), so the node is not real
   time on this path above about 1 kHz; the default hemisphere's step is unchanged. The `lumped`,
   `surface` and `seed` tiers do not implement the fingerpad (nor the tissue law) and refuse

@@ -5,8 +5,9 @@ Fits the torsional roll compliance and the shear-induced area reduction together
 the contact-area change from onset to steady sliding, radial and ulnar, at 0, 15, 30 and 45 deg (1 N,
 20 mm/s, force control); the static and dynamic CoF against normal force (0.5, 1, 1.5 N) and rotation
 angle; the stick ratio against tangential force beside Mindlin's curve and a linear fall. Writes the
-figures to ``DOCS/figures/``, the section "Sliding" of ``DOCS/fingerpad.md`` (between markers, so
-``calibrate --predict`` keeps it) and, with ``--write-params``, the fitted roll compliance, beta and the
+figures to ``DOCS/figures/``, the section "Sliding" of ``DOCS/fingerpad.md`` (between its markers,
+``calibrate.write_generated``: the rest of the file, ``calibrate --predict``'s block and hand-written
+text, is kept verbatim) and, with ``--write-params``, the fitted roll compliance, beta and the
 sliding settings into the parameter file.
 """
 
@@ -21,7 +22,7 @@ import numpy as np
 
 from fingertip_sim import calibration as cal
 from fingertip_sim import fingerpad_study as fs
-from fingertip_sim.commands.calibrate import REFERENCE
+from fingertip_sim.commands.calibrate import REFERENCE, write_generated
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.params import replace_validated
 from fingertip_sim.studies.report import markdown_table, new_figure, save_figure
@@ -135,16 +136,8 @@ def stick_figure(runs: list[fs.SlideResult], path: Path) -> Path:
 
 
 def write_section(docs: Path, text: str) -> Path:
-    """Replace (or append) the study's section of DOCS/fingerpad.md."""
-    path = docs / "fingerpad.md"
-    old = path.read_text() if path.exists() else "# The human fingerpad\n"
-    block = f"{BEGIN}\n{text}\n{END}\n"
-    if BEGIN in old and END in old:
-        new = old[: old.index(BEGIN)] + block + old[old.index(END) + len(END) + 1:]
-    else:
-        new = old.rstrip("\n") + "\n\n" + block
-    path.write_text(new)
-    return path
+    """Replace (or append) the study's section of DOCS/fingerpad.md; the rest of the file is kept verbatim."""
+    return write_generated(docs / "fingerpad.md", BEGIN, END, text)
 
 
 def _pct(x: float) -> str:
@@ -274,7 +267,8 @@ radial side over the plate (velocity > 0, friction on the finger toward -x) and 
 Area change: onset (the last step before the slide) to steady sliding (mean over the last 30 % of the
 stroke). Settings on top of `{args.params}`: node spacing {args.node_spacing * 1e3:g} mm, friction {law},
 `tissue_shear = densifying`, roll_compliance = {roll:.4g} rad/(N m) and shear_area_reduction beta = {beta:.4g}
-({how}). The model's theta_eff = theta + c_roll M_roll uses the previous step's tangential force (a one-step lag).
+({how}). The model's theta_eff = theta + c_roll M_roll uses the previous step's tangential and normal force
+(a one-step lag; the normal force's moment about the held axis, through the touch point's shift, resists the roll).
 
 ### Contact-area change from onset to steady sliding (1 N, 20 mm/s)
 
