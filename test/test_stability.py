@@ -12,7 +12,9 @@ from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.timeseries import simulate
 from fingertip_sim.studies import stability
 
-TIERS = ("lumped", "bundle", "surface[surface_tolerance=1e-6]")
+# surface at its default tolerance: its stopping test bounds the residual's work (rubber friction created energy
+# here before it did); and at a tight one
+TIERS = ("lumped", "bundle", "surface", "surface[surface_tolerance=1e-6]")
 # The seed tier's cells that cost little at its bench budget (2 mm mesh, 40 steps): sliding, frictionless,
 # tiny and no contact, the shortest dt, and the refusals. The rest of its column needs 10^4 sub-steps per step
 # (tens of seconds each): `fingertip-sim stability`.

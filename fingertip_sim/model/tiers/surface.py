@@ -84,7 +84,8 @@ _WIDTH = 8  # neighbours per row of the membrane's block pattern (a lattice's De
 # Fast path buffers: rows of the packed node data, of the work array, columns of the outputs, totals.
 N_X, N_Y, N_GAP, N_AREA, N_KN, N_KT, N_MASS = range(7)
 W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_GX, W_GY, W_SPEED, W_TANGENT, W_ROWS = range(11)
-S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_ROWS = range(9)  # rows of the (S_ROWS, N, 2) state
+# rows of the (S_ROWS, N, 2) state
+S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_DROOT, S_ROWS = range(10)
 # The kernel's scalars (``_advance``): settings, state carried between calls, and its sweep counts.
 C_DT, C_TOL, C_MAX_SWEEPS, C_RUBBER, C_DAMPED, C_ORIGIN_Z, C_THETA, C_FRESH, C_NSTATE = range(9)
 C_ITER, C_SWEEPS, C_CAPPED, C_ROWS = 9, 10, 11, 12
@@ -93,6 +94,9 @@ T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC
 # A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
 # correction: a correction there costs more than it saves (sweeps over the bench scene: 1x 3520, 3x 3479, 6x 4085).
 _COARSE_MIN = 3.0
+# A step's residual may do at most this fraction of the stage's work beside half the dissipation: the energy
+# balance's round-off (stability.ENERGY_RTOL is 1e-7 of the whole run's work), for steps that dissipate nothing.
+_GHOST_WORK = 1e-8
 _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of the normal load
 _PHASES = tuple(Phase(k) for k in range(4))  # by value
 _ANDERSON = 8  # Anderson mixing depth of the Gauss-Seidel solve: 8 halves the worst step's sweeps against 5
@@ -463,7 +467,7 @@ class SurfaceSolver:
             np.stack([b.x[o], b.y[o], b.gap[o], b.area[o], b.k_normal[o], b.k_tangential[o], self.surface.node_mass[o]])
         )
         lame = self.surface.lame
-        self._state = np.zeros((S_ROWS, size, 2))  # p, v, v_old, anchor, root_prev, root, e0, friction
+        self._state = np.zeros((S_ROWS, size, 2))  # p, v, v_old, anchor, root_prev, root, e0, friction, root step
         self._stuck = np.ones(size, dtype=np.bool_)
         self._work = np.zeros((W_ROWS, size))
         self._b = np.zeros(2 * size)
@@ -1546,6 +1550,55 @@ def _coarse_correct(
 
 
 @njit(cache=True, nogil=True)
+def _dissipates(
+    ncol: npt.NDArray[np.int32],
+    oa: FloatArray,
+    v: FloatArray,
+    v_pre: FloatArray,
+    friction: FloatArray,
+    stuck: BoolArray,
+    visc: FloatArray,
+    root_step: FloatArray,
+    dt: float,
+    rubber: bool,
+) -> bool:
+    """Whether the work of the residual a sweep leaves is at most half the step's dissipation, so that a step
+    stopped at the tolerance still never creates energy.
+
+    Each node's update is exact with its neighbours as they were, so after a sweep node i's momentum balance
+    A v - b - dt f is off by rho_i = sum_{j > i} A_ij (v_j - v_pre_j): the later updates of its neighbours.
+    That residual is a force the outputs do not show: it moves with the free end (v_i) and is missing from
+    the force the stage feels (its root moved by ``root_step``), so its work over the step is
+    rho_i . (v_i - root_step_i / dt), of either sign. The dissipation is -dt f . v of the sliding nodes (their
+    force opposes the velocity; a sliding rubber node's contact spring keeps its length) plus the viscous
+    part of the sticking rubber nodes (whose contact springs store energy, not dissipate it).
+    """
+    ghost = 0.0
+    loss = 0.0
+    stage = 0.0  # sum_i |f_i . dr_i|: the scale of the stage's work in this step
+    inv_dt = 1.0 / dt
+    for i in range(v.shape[0]):
+        vx = v[i, 0]
+        vy = v[i, 1]
+        gx = 0.0
+        gy = 0.0
+        for j in range(_WIDTH):
+            c = ncol[i, j]
+            if c > i:
+                dx = v[c, 0] - v_pre[c, 0]
+                dy = v[c, 1] - v_pre[c, 1]
+                gx += oa[i, j, 0] * dx + oa[i, j, 1] * dy
+                gy += oa[i, j, 2] * dx + oa[i, j, 3] * dy
+        ghost += (vx - root_step[i, 0] * inv_dt) * gx + (vy - root_step[i, 1] * inv_dt) * gy
+        stage += abs(friction[i, 0] * root_step[i, 0] + friction[i, 1] * root_step[i, 1])
+        if not stuck[i]:
+            loss -= friction[i, 0] * vx + friction[i, 1] * vy
+        elif rubber:
+            loss += visc[i] * (vx * vx + vy * vy)
+    return abs(ghost) <= 0.5 * dt * loss + _GHOST_WORK * stage
+
+
+@njit(cache=True, nogil=True)
 def gauss_seidel(
     ncol: npt.NDArray[np.int32],
     oa: FloatArray,
@@ -1582,6 +1635,7 @@ def gauss_seidel(
     grad: FloatArray,
     coarse_min: float,
     cfree: BoolArray,
+    root_step: FloatArray,
 ) -> int:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped).
 
@@ -1615,6 +1669,7 @@ def gauss_seidel(
             act[na] = i
             na += 1
     x = np.zeros(2 * n)
+    v_pre = np.empty((n, 2))  # the iterate before the current sweep
     gram = np.zeros((m, m))  # dF_a . dF_b over the ring slots of the stored differences
     chol = np.zeros((m, m))
     rhs = np.zeros(m)
@@ -1628,8 +1683,11 @@ def gauss_seidel(
         for q in range(na):
             x[2 * q] = v[act[q], 0]
             x[2 * q + 1] = v[act[q], 1]
+        v_pre[:] = v
         change = _sweep(ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
-        if change <= tol:
+        if change <= tol and (
+            change == 0.0 or _dissipates(ncol, oa, v, v_pre, friction, stuck, visc, root_step, dt, rubber)
+        ):
             return sweep + 1
         if coarse and change > coarse_min * tol:
             _coarse_correct(
@@ -1782,6 +1840,10 @@ def _prepare(
         v[i, 0] = 0.0
         v[i, 1] = 0.0
         stuck[i] = True
+    d_root = st[S_DROOT]
+    for i in range(n):
+        d_root[i, 0] = root[i, 0] - root_prev[i, 0]
+        d_root[i, 1] = root[i, 1] - root_prev[i, 1]
     fn = work[W_FN]
     fs = work[W_FS]
     fk = work[W_FK]
@@ -2065,7 +2127,7 @@ def _advance(
             ncol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
             work[W_KC, :n], st[S_E0, :n], dt, rubber, ctl[C_TOL] * capacity * dt, max_sweeps, hist_f, hist_g,
             st[S_FRIC, :n], stuck[:n], coarse, cmap, agg, off, nact, cl_ptr, cl_col, up_map, parent, hv, hd, hr, hx,
-            work[W_GX : W_TANGENT + 1], _COARSE_MIN, cfree,
+            work[W_GX : W_TANGENT + 1], _COARSE_MIN, cfree, st[S_DROOT, :n],
         )  # fmt: skip
         ctl[C_ITER] = min(sweeps, max_sweeps)
         ctl[C_SWEEPS] += min(sweeps, max_sweeps)
