@@ -106,7 +106,8 @@ def test_coarse_levels_are_prefixes_and_nest() -> None:
 def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential() -> None:
     """The level-1 system assembled by the kernel equals P^T H P (P: aggregate indicators on the sliding nodes,
     H the linearised Hessian), and the corrected velocities have a lower step potential: in gross slip from an
-    empty cache, then with a third of the nodes stuck and back (the cache's incremental updates)."""
+    empty cache, then with a third of the nodes stuck and back (the cache's incremental updates). And after a
+    sweep, the residual ``_residual`` returns is A v - b - dt f, the gradient the correction takes."""
     ft = make(node_spacing=0.5e-3)
     solver = ft.solver
     assert isinstance(solver, SurfaceSolver)
@@ -147,15 +148,17 @@ def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential(
     every_third = np.arange(n) % 3 == 0
     for stuck in (np.zeros(n, dtype=bool), every_third, np.zeros(n, dtype=bool)):
         v = np.where(stuck[:, None], 0.0, v_slip)
-        u = v.copy()
-        sf._coarse_correct(
-            ncol, oa, diag, solver._cmap, b, u, limit, visc, dt, stuck, lv.agg, lv.off, solver._nact, lv.ptr,
-            lv.col, lv.up_map, lv.parent, hv, hd, hr, hx, np.zeros((4, n)), cfree,
-        )  # fmt: skip
         free = ~stuck
         speed = np.where(free, np.hypot(v[:, 0], v[:, 1]), 1.0)
         d = v / speed[:, None]
         w = dt * limit / speed
+        # the potential's gradient at the sliding nodes (the kernel takes it from the sweep's residual)
+        grad = (a @ v.ravel() - b).reshape(n, 2) + (w + dt * visc)[:, None] * v
+        u = v.copy()
+        sf._coarse_correct(
+            ncol, oa, diag, solver._cmap, grad, u, limit, visc, dt, stuck, lv.agg, lv.off, solver._nact, lv.ptr,
+            lv.col, lv.up_map, lv.parent, hv, hd, hr, hx, np.zeros((4, n)), cfree,
+        )  # fmt: skip
         tangent = [w[i] * (np.eye(2) - np.outer(d[i], d[i])) + dt * visc[i] * np.eye(2) for i in range(n)]
         h = a + sp.block_diag(tangent)
         keep = np.repeat(free, 2).astype(float)
@@ -198,3 +201,38 @@ def test_a_mesh_wider_than_the_rows_is_refused_by_name() -> None:
             sf.check_width(wide)
     finally:
         wide.ptr[:] = saved
+
+
+def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
+    """``_residual`` (the later neighbours' updates) equals A v - b - dt f computed in full after one sweep."""
+    ft = make(node_spacing=0.5e-3)
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.01, speed=5e-3, slide_distance=0.6e-3))
+    ft.run(stages, 1e-3)
+    n = ft.bundle.n_in_contact(D)
+    dt = 1e-3
+    st, w = solver._state, solver._work
+    assert 0 < int(solver._stuck[:n].sum()) < n  # partial slip: both kinds of node
+    v = st[sf.S_V, :n]
+    xy = solver._nodes[sf.N_X : sf.N_Y + 1, :n].T
+    v[:] = v + 1e-5 * np.c_[np.sin(400.0 * xy[:, 0]), np.cos(300.0 * xy[:, 1])] * ~solver._stuck[:n, None]
+    v_pre = v.copy()
+    sf._sweep(
+        solver._ncol, solver._ofd[0], solver._dg[0], solver._eig, solver._b[: 2 * n], v, w[sf.W_LIMIT, :n],
+        w[sf.W_FK, :n], w[sf.W_VISC, :n], w[sf.W_KC, :n], st[sf.S_E0, :n], dt, False, st[sf.S_FRIC, :n],
+        solver._stuck[:n],
+    )  # fmt: skip
+    rho = np.zeros((n, 2))
+    sf._residual(solver._ncol, solver._ofd[0], v, v_pre, rho)
+    full = np.zeros((n, 2))
+    for i in range(n):
+        blk = solver._dg[0][i].reshape(2, 2) @ v[i]
+        for j in range(sf._WIDTH):
+            c = int(solver._ncol[i, j])
+            if c != i:
+                blk = blk + solver._ofd[0][i, j].reshape(2, 2) @ v[c]
+        full[i] = blk - solver._b[2 * i : 2 * i + 2] - dt * st[sf.S_FRIC, i]
+    scale = float(np.abs(solver._b[: 2 * n]).max())
+    np.testing.assert_allclose(rho, full, rtol=0.0, atol=1e-9 * scale)
+    assert float(np.abs(rho).max()) > 1e-6 * scale  # the sweep did leave a residual to find

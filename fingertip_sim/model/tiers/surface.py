@@ -1368,7 +1368,7 @@ def _coarse_correct(
     oa: FloatArray,
     diag: FloatArray,
     cmap: IntArray,
-    b: FloatArray,
+    rho: FloatArray,
     v: FloatArray,
     limit: FloatArray,
     visc: FloatArray,
@@ -1393,7 +1393,9 @@ def _coarse_correct(
     quadratic model along the correction.
 
     The sliding nodes' Hessian is A + dt (w_i / |v_i| (I - d_i d_i^T) + c_i I), the stuck nodes held; its
-    Galerkin restriction to piecewise-constant aggregate velocities is summed block by block. This is the
+    Galerkin restriction to piecewise-constant aggregate velocities is summed block by block. The gradient
+    A v - b + dt (w_i d_i + c_i v_i) of a node a sweep has just solved is the residual its later neighbours'
+    updates left (``rho``, ``_residual``), so it comes without a product with A here. This is the
     part a sweep leaves: the smooth modes, the near-rigid ones above all (along the sliding direction the
     membrane's coupling is balanced only by the node masses and the cantilevers).
     """
@@ -1438,26 +1440,18 @@ def _coarse_correct(
             for j in range(ptr[a], ptr[a + 1]):
                 for q in range(4):
                     hv[j, q] = hv[nb + j, q] if cached else 0.0
-    # The fine gradient (A v - b + dt (w d + c v)) of the sliding nodes and their friction Hessians, into level 1.
+    # The sliding nodes' gradients and friction Hessians, into level 1.
     for i in range(n):
         if stuck[i]:
             continue
         vx = v[i, 0]
         vy = v[i, 1]
-        gx = diag[i, 0] * vx + diag[i, 1] * vy - b[2 * i]
-        gy = diag[i, 2] * vx + diag[i, 3] * vy - b[2 * i + 1]
+        gx = rho[i, 0]
+        gy = rho[i, 1]
         a = agg[i]
-        for j in range(_WIDTH):
-            c = ncol[i, j]
-            ux = v[c, 0]
-            uy = v[c, 1]
-            gx += oa[i, j, 0] * ux + oa[i, j, 1] * uy
-            gy += oa[i, j, 2] * ux + oa[i, j, 3] * uy
         sp = math.sqrt(vx * vx + vy * vy)
         w = dt * limit[i] / sp
         cv = dt * visc[i]
-        gx += (w + cv) * vx
-        gy += (w + cv) * vy
         dx = vx / sp
         dy = vy / sp
         hd[a, 0] += cv + w * (1.0 - dx * dx)
@@ -1550,11 +1544,27 @@ def _coarse_correct(
 
 
 @njit(cache=True, nogil=True)
+def _residual(ncol: npt.NDArray[np.int32], oa: FloatArray, v: FloatArray, v_pre: FloatArray, rho: FloatArray) -> None:
+    """rho = A v - b - dt f after a sweep from v_pre: each node's update is exact with its neighbours as they
+    were, so what is left is sum_{j > i} A_ij (v_j - v_pre_j), the later updates of its neighbours."""
+    for i in range(v.shape[0]):
+        gx = 0.0
+        gy = 0.0
+        for j in range(_WIDTH):
+            c = ncol[i, j]
+            if c > i:
+                dx = v[c, 0] - v_pre[c, 0]
+                dy = v[c, 1] - v_pre[c, 1]
+                gx += oa[i, j, 0] * dx + oa[i, j, 1] * dy
+                gy += oa[i, j, 2] * dx + oa[i, j, 3] * dy
+        rho[i, 0] = gx
+        rho[i, 1] = gy
+
+
+@njit(cache=True, nogil=True)
 def _dissipates(
-    ncol: npt.NDArray[np.int32],
-    oa: FloatArray,
+    rho: FloatArray,
     v: FloatArray,
-    v_pre: FloatArray,
     friction: FloatArray,
     stuck: BoolArray,
     visc: FloatArray,
@@ -1562,13 +1572,12 @@ def _dissipates(
     dt: float,
     rubber: bool,
 ) -> bool:
-    """Whether the work of the residual a sweep leaves is at most half the step's dissipation, so that a step
-    stopped at the tolerance still never creates energy.
+    """Whether the work of the residual ``rho`` a sweep leaves (``_residual``) is at most half the step's
+    dissipation (plus ``_GHOST_WORK`` of the stage's work), so that a step stopped at the tolerance still never
+    creates energy.
 
-    Each node's update is exact with its neighbours as they were, so after a sweep node i's momentum balance
-    A v - b - dt f is off by rho_i = sum_{j > i} A_ij (v_j - v_pre_j): the later updates of its neighbours.
-    That residual is a force the outputs do not show: it moves with the free end (v_i) and is missing from
-    the force the stage feels (its root moved by ``root_step``), so its work over the step is
+    The residual is a force the outputs do not show: it moves with the free end (v_i) and is missing from the
+    force the stage feels (its root moved by ``root_step``), so its work over the step is
     rho_i . (v_i - root_step_i / dt), of either sign. The dissipation is -dt f . v of the sliding nodes (their
     force opposes the velocity; a sliding rubber node's contact spring keeps its length) plus the viscous
     part of the sticking rubber nodes (whose contact springs store energy, not dissipate it).
@@ -1580,16 +1589,7 @@ def _dissipates(
     for i in range(v.shape[0]):
         vx = v[i, 0]
         vy = v[i, 1]
-        gx = 0.0
-        gy = 0.0
-        for j in range(_WIDTH):
-            c = ncol[i, j]
-            if c > i:
-                dx = v[c, 0] - v_pre[c, 0]
-                dy = v[c, 1] - v_pre[c, 1]
-                gx += oa[i, j, 0] * dx + oa[i, j, 1] * dy
-                gy += oa[i, j, 2] * dx + oa[i, j, 3] * dy
-        ghost += (vx - root_step[i, 0] * inv_dt) * gx + (vy - root_step[i, 1] * inv_dt) * gy
+        ghost += (vx - root_step[i, 0] * inv_dt) * rho[i, 0] + (vy - root_step[i, 1] * inv_dt) * rho[i, 1]
         stage += abs(friction[i, 0] * root_step[i, 0] + friction[i, 1] * root_step[i, 1])
         if not stuck[i]:
             loss -= friction[i, 0] * vx + friction[i, 1] * vy
@@ -1670,6 +1670,7 @@ def gauss_seidel(
             na += 1
     x = np.zeros(2 * n)
     v_pre = np.empty((n, 2))  # the iterate before the current sweep
+    rho = np.empty((n, 2))  # the residual it leaves (``_residual``)
     gram = np.zeros((m, m))  # dF_a . dF_b over the ring slots of the stored differences
     chol = np.zeros((m, m))
     rhs = np.zeros(m)
@@ -1685,13 +1686,16 @@ def gauss_seidel(
             x[2 * q + 1] = v[act[q], 1]
         v_pre[:] = v
         change = _sweep(ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
-        if change <= tol and (
-            change == 0.0 or _dissipates(ncol, oa, v, v_pre, friction, stuck, visc, root_step, dt, rubber)
-        ):
-            return sweep + 1
-        if coarse and change > coarse_min * tol:
+        if change <= tol:
+            if change == 0.0:
+                return sweep + 1
+            _residual(ncol, oa, v, v_pre, rho)
+            if _dissipates(rho, v, friction, stuck, visc, root_step, dt, rubber):
+                return sweep + 1
+        elif coarse and change > coarse_min * tol:
+            _residual(ncol, oa, v, v_pre, rho)
             _coarse_correct(
-                ncol, oa, diag, cmap, b, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
+                ncol, oa, diag, cmap, rho, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
                 parent, hv, hd, hr, hx, grad, cfree,
             )  # fmt: skip
         if m == 0:
