@@ -503,7 +503,7 @@ class SurfaceSolver:
         self._ncol = np.zeros((size, _WIDTH), dtype=np.int32)
         self._ofd = np.zeros((3, size, _WIDTH, 4))
         self._dg = np.zeros((3, size, 4))
-        self._eig = np.zeros((size, 4))
+        self._eig = np.zeros((size, 6))  # per node: e, d1, d2 of A's block (+ dt c I), 1 / d1, isotropic
         self._kargs: tuple[Any, ...] = ()  # the kernel's arguments after the batch (``_advance``)
         self.reset()
 
@@ -1081,17 +1081,6 @@ def _eigen2(dxx: float, dxy: float, dyy: float) -> tuple[float, float, float, fl
 
 
 @njit(cache=True, nogil=True)
-def block_eigen(diag: FloatArray, shift: FloatArray, out: FloatArray) -> None:
-    """Eigen-decomposition of each SPD 2x2 block diag[i] + shift[i] I: out[i] = (ex, ey, d1, d2), d1 >= d2."""
-    for i in range(diag.shape[0]):
-        ex, ey, d1, d2 = _eigen2(diag[i, 0] + shift[i], diag[i, 1], diag[i, 2] + shift[i])
-        out[i, 0] = ex
-        out[i, 1] = ey
-        out[i, 2] = d1
-        out[i, 3] = d2
-
-
-@njit(cache=True, nogil=True)
 def _build_system(
     n: int,
     dt: float,
@@ -1114,7 +1103,7 @@ def _build_system(
     rows of a fixed width (``ncol``: the columns < n other than the row, sorted, padded with the row itself and
     zero blocks, so that every neighbour loop has the same length and unrolls), the diagonal blocks likewise
     (``dg[0..2]``; A's includes m_i + dt^2 k_t,i), and A's diagonal blocks plus the viscous friction's dt c A_i I
-    decomposed (``eig``, as ``block_eigen``). ``cmap[0]``: each block's level-1 coarse block (``fine_map``),
+    decomposed (``eig``: e, d1, d2 as ``_eigen2``, then 1 / d1 and whether the block is isotropic). ``cmap[0]``: each block's level-1 coarse block (``fine_map``),
     ``cmap[1]``: the slot of block (c, i) in row c.
     """
     mass = nodes[N_MASS]
@@ -1167,28 +1156,33 @@ def _build_system(
         eig[i, 1] = ey
         eig[i, 2] = d1
         eig[i, 3] = d2
+        eig[i, 4] = 1.0 / d1
+        eig[i, 5] = 1.0 if d1 - d2 <= 1e-12 * d1 else 0.0  # isotropic (the interior of a regular mesh)
 
 
 @njit(cache=True, nogil=True)
-def _slide(
-    ex: float, ey: float, d1: float, d2: float, rx: float, ry: float, w: float, guess: float
-) -> tuple[float, float]:
-    """The y != 0 solving (D + w / |y| I) y = r for an SPD 2x2 block D and |r| > w: a sliding node's update.
+def _slide(eig: FloatArray, i: int, rx: float, ry: float, w: float, guess: float) -> tuple[float, float, float]:
+    """The y != 0 solving (D + w / |y| I) y = r for an SPD 2x2 block D and |r| > w: a sliding node's update,
+    returned with its length |y|.
 
-    D = d1 e e^T + d2 e_perp e_perp^T (``block_eigen``). In that basis |y| = s solves
+    D = d1 e e^T + d2 e_perp e_perp^T (``eig[i]``: e, d1, d2, 1 / d1 and whether d1 = d2). In that basis |y| = s solves
     F(s) = sum_k r_k^2 / (d_k s + w)^2 - 1 = 0, F convex and decreasing; (|r| - w) / d1 is below the root,
     and Newton from any point at or above that bound (``guess``, the node's last speed, when larger)
     lands below the root in one step and then rises monotonically to it.
     """
+    ex = eig[i, 0]
+    ey = eig[i, 1]
+    d1 = eig[i, 2]
+    d2 = eig[i, 3]
     r1 = ex * rx + ey * ry
     r2 = ex * ry - ey * rx
     q1 = r1 * r1
     q2 = r2 * r2
     rn = math.sqrt(q1 + q2)
-    low = max(rn - w, 0.0) / d1
-    if d1 - d2 <= 1e-12 * d1:  # isotropic block (the interior of a regular mesh): the bound is the root
+    low = max(rn - w, 0.0) * eig[i, 4]
+    if eig[i, 5] != 0.0:  # isotropic block: the bound is the root
         f = low / max(rn, 1e-300)
-        return rx * f, ry * f
+        return rx * f, ry * f, low
     s = max(low, guess)
     for _ in range(60):
         # Newton on F with one division: step = -F / F' multiplied through by (a1 a2)^3
@@ -1207,7 +1201,7 @@ def _slide(
     inv = s / (a1 * a2)
     y1 = r1 * a2 * inv
     y2 = r2 * a1 * inv
-    return ex * y1 - ey * y2, ey * y1 + ex * y2
+    return ex * y1 - ey * y2, ey * y1 + ex * y2, s
 
 
 @njit(cache=True, nogil=True)
@@ -1274,10 +1268,8 @@ def _sweep(
             else:
                 gx = ex0 + dt * ox
                 gy = ey0 + dt * oy
-                ex, ey = _slide(
-                    eig[i, 0], eig[i, 1], eig[i, 2], eig[i, 3], rx, ry, dt * dt * lim, math.sqrt(gx * gx + gy * gy)
-                )
-                em = lim / max(math.sqrt(ex * ex + ey * ey), 1e-300)
+                ex, ey, e_len = _slide(eig, i, rx, ry, dt * dt * lim, math.sqrt(gx * gx + gy * gy))
+                em = lim / max(e_len, 1e-300)
                 fx = -em * ex
                 fy = -em * ey
             nx = (ex - ex0) / dt
@@ -1289,12 +1281,12 @@ def _sweep(
             st = tm <= dt * lim
             nx = 0.0
             ny = 0.0
-            if not st and eig[i, 2] - eig[i, 3] <= 1e-12 * eig[i, 2] and tm > dt * f_kinetic[i]:
+            if not st and eig[i, 5] != 0.0 and tm > dt * f_kinetic[i]:
                 # isotropic block (as in _slide): v = t (|t| - dt f_k) / (d |t|), the force along -t
                 lim_k = f_kinetic[i]
                 limit[i] = lim_k
                 inv = 1.0 / tm
-                sc = (tm - dt * lim_k) / eig[i, 2] * inv
+                sc = (tm - dt * lim_k) * eig[i, 4] * inv
                 nx = tx * sc
                 ny = ty * sc
                 sm = lim_k * inv + visc[i] * sc
@@ -1302,10 +1294,7 @@ def _sweep(
                 fy = -sm * ty
             elif not st:
                 lim_k = f_kinetic[i]
-                nx, ny = _slide(
-                    eig[i, 0], eig[i, 1], eig[i, 2], eig[i, 3], tx, ty, dt * lim_k, math.sqrt(ox * ox + oy * oy)
-                )
-                sm = math.sqrt(nx * nx + ny * ny)
+                nx, ny, sm = _slide(eig, i, tx, ty, dt * lim_k, math.sqrt(ox * ox + oy * oy))
                 if sm > 0.0:
                     limit[i] = lim_k
                     sm = lim_k / sm + visc[i]
@@ -1647,7 +1636,7 @@ def gauss_seidel(
     the holding impulse is inside the disc, else slide, ``_slide``), so a sweep never increases the
     potential. ``oa`` (nnz, 4) holds A's off-diagonal blocks (xx, xy, yx, yy) in the compact block-CSR
     of the contact set (``ncol``, ``_build_system``), ``diag`` (n, 4) its diagonal blocks,
-    ``eig`` those plus dt c_i I decomposed (``block_eigen``). Converged when a sweep moves the nodes by
+    ``eig`` those plus dt c_i I decomposed (``_build_system``). Converged when a sweep moves the nodes by
     at most ``tol`` in impulse units, sum_i |A_ii dv_i|. A sweep that does not converge is followed, for
     Coulomb friction and above ``coarse_min`` tolerances, by the coarse correction (``_coarse_correct``) of
     the smooth modes it leaves behind. Sweep and correction are a fixed-point map v -> G(v);
@@ -1741,17 +1730,16 @@ def gauss_seidel(
                 g_prev[k] = vk
         n_diff += 1
         mk = min(n_diff, m)
-        for a in range(mk):
+        for a in range(mk):  # the Gram matrix's new row and the right-hand side, in one pass over each column
             acc = 0.0
+            acc_r = 0.0
             for k in range(size):
-                acc += hist_f[slot, k] * hist_f[a, k]
+                h = hist_f[a, k]
+                acc += hist_f[slot, k] * h
+                acc_r += h * f_prev[k]
             gram[slot, a] = acc
             gram[a, slot] = acc
-        for a in range(mk):
-            acc = 0.0
-            for k in range(size):
-                acc += hist_f[a, k] * f_prev[k]
-            rhs[a] = acc
+            rhs[a] = acc_r
         trace = 0.0
         for a in range(mk):
             trace += gram[a, a]
