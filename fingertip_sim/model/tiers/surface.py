@@ -99,7 +99,10 @@ _COARSE_MIN = 3.0
 _GHOST_WORK = 1e-8
 _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of the normal load
 _PHASES = tuple(Phase(k) for k in range(4))  # by value
-_ANDERSON = 8  # Anderson mixing depth of the Gauss-Seidel solve: 8 halves the worst step's sweeps against 5
+# Anderson mixing depth of the Gauss-Seidel solve. With the coarse correction, depth matters little beyond 2
+# (bench scene, 949 nodes: sweeps 4135 / 3564 / 3565 / 3574 at depth 0 / 2 / 4 / 8; the worst step 31 sweeps
+# at 2, 42 at 8), and each level costs a pass over the moved nodes per sweep.
+_ANDERSON = 2
 
 
 def check_dt(dt: float) -> float:
