@@ -204,8 +204,7 @@ def test_a_mesh_wider_than_the_rows_is_refused_by_name() -> None:
 
 
 def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
-    """``_residual`` (the later neighbours' updates, and a majorised node's own remainder) equals A v - b - dt f
-    computed in full after one sweep."""
+    """``_residual`` (the later neighbours' updates) equals A v - b - dt f computed in full after one sweep."""
     ft = make(node_spacing=0.5e-3)
     solver = ft.solver
     assert isinstance(solver, SurfaceSolver)
@@ -219,17 +218,13 @@ def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
     xy = solver._nodes[sf.N_X : sf.N_Y + 1, :n].T
     v[:] = v + 1e-5 * np.c_[np.sin(400.0 * xy[:, 0]), np.cos(300.0 * xy[:, 1])] * ~solver._stuck[:n, None]
     v_pre = v.copy()
-    majorised = np.zeros(n, dtype=bool)
     sf._sweep(
         solver._ncol, solver._ofd[0], solver._dg[0], solver._eig, solver._b[: 2 * n], v, w[sf.W_LIMIT, :n],
         w[sf.W_FK, :n], w[sf.W_VISC, :n], w[sf.W_KC, :n], st[sf.S_E0, :n], dt, False, st[sf.S_FRIC, :n],
-        solver._stuck[:n], majorised,
+        solver._stuck[:n],
     )  # fmt: skip
-    assert majorised.any()  # anisotropic sliding nodes took the majorised update
     rho = np.zeros((n, 2))
-    sf._residual(
-        solver._ncol, solver._ofd[0], solver._dg[0], solver._eig, w[sf.W_VISC, :n], dt, majorised, v, v_pre, rho
-    )
+    sf._residual(solver._ncol, solver._ofd[0], v, v_pre, rho)
     full = np.zeros((n, 2))
     for i in range(n):
         blk = solver._dg[0][i].reshape(2, 2) @ v[i]

@@ -249,10 +249,7 @@ def test_gauss_seidel_agrees_with_the_active_set_reference(law: str) -> None:
     """The default solver against the exact active-set one: same friction curve and stick ratio through stick,
     partial slip (mu_s > mu_k, so nodes also drop from static to kinetic) and gross slip. Measured at the
     default tolerance: RMS 1e-4 (coulomb) and 2e-5 (rubber) of the peak force; the largest difference is a
-    node's static-to-kinetic drop moved by one step (1.9e-3, one node = 1/61 of the stick ratio). The stick
-    ratio is a count of nodes: one at the edge of its disc may flip within the tolerance; with the majorised
-    update of anisotropic nodes (coulomb) two steps of 400 differ, by two nodes and by one (at 1e-5: one step,
-    one node)."""
+    node's static-to-kinetic drop moved by one step (1.9e-3, one node = 1/61 of the stick ratio)."""
     xs = np.arange(1, 601 if law == "rubber" else 401) * V * 1e-3
 
     def curve(solver: str) -> np.ndarray:
@@ -266,8 +263,7 @@ def test_gauss_seidel_agrees_with_the_active_set_reference(law: str) -> None:
     err = np.abs(fast[:, 0] - ref[:, 0]) / top
     assert np.sqrt(np.mean(err**2)) < 5e-4
     assert np.max(err) < 5e-3
-    nodes_off = np.abs(fast[:, 1] - ref[:, 1]) * 61
-    assert np.max(nodes_off) <= 2.5 and np.count_nonzero(nodes_off > 0.5) <= 2
+    assert np.max(np.abs(fast[:, 1] - ref[:, 1])) <= 1.5 / 61  # at most one node's area
     assert np.mean(np.abs(fast[:, 1] - ref[:, 1])) < 1e-3
 
 

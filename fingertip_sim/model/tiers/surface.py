@@ -1106,8 +1106,8 @@ def _build_system(
     rows of a fixed width (``ncol``: the columns < n other than the row, sorted, padded with the row itself and
     zero blocks, so that every neighbour loop has the same length and unrolls), the diagonal blocks likewise
     (``dg[0..2]``; A's includes m_i + dt^2 k_t,i), and A's diagonal blocks plus the viscous friction's dt c A_i I
-    decomposed (``eig``: e, d1, d2 as ``_eigen2``, then 1 / d1 and whether the block is isotropic).
-    ``cmap[0]``: each block's level-1 coarse block (``fine_map``), ``cmap[1]``: the slot of block (c, i) in row c.
+    decomposed (``eig``: e, d1, d2 as ``_eigen2``, then 1 / d1 and whether the block is isotropic). ``cmap[0]``: each block's level-1 coarse block (``fine_map``),
+    ``cmap[1]``: the slot of block (c, i) in row c.
     """
     mass = nodes[N_MASS]
     kt = nodes[N_KT]
@@ -1224,12 +1224,10 @@ def _sweep(
     rubber: bool,
     friction: FloatArray,
     stuck: BoolArray,
-    majorised: BoolArray,
 ) -> float:
-    """One forward sweep of 2x2 block updates over the first n = len(v) nodes; returns sum_i |A_ii dv_i|
-    (impulse units). ``oa``: A's off-diagonal blocks in the fixed-width rows of ``ncol``; ``diag``: its diagonal
-    blocks (xx, xy, yx, yy). Each update is exact with the neighbours as they are, except a sliding Coulomb node
-    with an anisotropic block, whose problem is majorised (``majorised[i]`` set, else cleared)."""
+    """One forward sweep of exact 2x2 block updates over the first n = len(v) nodes; returns
+    sum_i |A_ii dv_i| (impulse units). ``oa``: A's off-diagonal blocks in the fixed-width rows of ``ncol``;
+    ``diag``: its diagonal blocks (xx, xy, yx, yy)."""
     n = v.shape[0]
     change = 0.0
     moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
@@ -1239,7 +1237,6 @@ def _sweep(
     for i in range(n):
         tx = b[2 * i]
         ty = b[2 * i + 1]
-        majorised[i] = False
         if moving > 0:
             for j in range(_WIDTH):
                 c = ncol[i, j]
@@ -1299,34 +1296,15 @@ def _sweep(
                 fx = -sm * tx
                 fy = -sm * ty
             elif not st:
-                # Anisotropic block D = A_ii + dt c I: its node problem majorised by d1 I >= D around v_old, which
-                # has the isotropic closed form from t' = t - (D - d1 I) v_old; it lowers the potential as the exact
-                # update would, converging with the sweeps (``_residual`` counts what it leaves).
                 lim_k = f_kinetic[i]
-                d1 = eig[i, 2]
-                cvv = dt * visc[i]
-                px = tx - (dxx + cvv - d1) * ox - dxy * oy
-                py = ty - dxy * ox - (dyy + cvv - d1) * oy
-                pm = math.sqrt(px * px + py * py)
-                if pm > dt * lim_k:
+                nx, ny, sm = _slide(eig, i, tx, ty, dt * lim_k, math.sqrt(ox * ox + oy * oy))
+                if sm > 0.0:
                     limit[i] = lim_k
-                    inv = 1.0 / pm
-                    sc = (pm - dt * lim_k) * eig[i, 4] * inv
-                    nx = px * sc
-                    ny = py * sc
-                    sm = lim_k * inv + visc[i] * sc
-                    fx = -sm * px
-                    fy = -sm * py
-                    majorised[i] = True
-                else:  # the majorised problem would hold it where the exact one does not: solve that one
-                    nx, ny, sm = _slide(eig, i, tx, ty, dt * lim_k, math.sqrt(ox * ox + oy * oy))
-                    if sm > 0.0:
-                        limit[i] = lim_k
-                        sm = lim_k / sm + visc[i]
-                        fx = -sm * nx
-                        fy = -sm * ny
-                    else:  # on the disc's edge to rounding: held
-                        st = True
+                    sm = lim_k / sm + visc[i]
+                    fx = -sm * nx
+                    fy = -sm * ny
+                else:  # on the disc's edge to rounding: held
+                    st = True
             if st:
                 fx = -tx / dt
                 fy = -ty / dt
@@ -1558,30 +1536,12 @@ def _coarse_correct(
 
 
 @njit(cache=True, nogil=True)
-def _residual(
-    ncol: npt.NDArray[np.int32],
-    oa: FloatArray,
-    diag: FloatArray,
-    eig: FloatArray,
-    visc: FloatArray,
-    dt: float,
-    majorised: BoolArray,
-    v: FloatArray,
-    v_pre: FloatArray,
-    rho: FloatArray,
-) -> None:
-    """rho = A v - b - dt f after a sweep from v_pre: a node's exact update leaves its balance exact with its
-    neighbours as they were, so what is left is sum_{j > i} A_ij (v_j - v_pre_j), the later updates of its
-    neighbours; a majorised update (``_sweep``) leaves (D - d1 I) (v_i - v_pre_i) of its own too."""
+def _residual(ncol: npt.NDArray[np.int32], oa: FloatArray, v: FloatArray, v_pre: FloatArray, rho: FloatArray) -> None:
+    """rho = A v - b - dt f after a sweep from v_pre: each node's update is exact with its neighbours as they
+    were, so what is left is sum_{j > i} A_ij (v_j - v_pre_j), the later updates of its neighbours."""
     for i in range(v.shape[0]):
         gx = 0.0
         gy = 0.0
-        if majorised[i]:
-            dx = v[i, 0] - v_pre[i, 0]
-            dy = v[i, 1] - v_pre[i, 1]
-            shift = dt * visc[i] - eig[i, 2]
-            gx = (diag[i, 0] + shift) * dx + diag[i, 1] * dy
-            gy = diag[i, 2] * dx + (diag[i, 3] + shift) * dy
         for j in range(_WIDTH):
             c = ncol[i, j]
             if c > i:
@@ -1703,7 +1663,6 @@ def gauss_seidel(
     x = np.zeros(2 * n)
     v_pre = np.empty((n, 2))  # the iterate before the current sweep
     rho = np.empty((n, 2))  # the residual it leaves (``_residual``)
-    majorised = np.zeros(n, dtype=np.bool_)
     gram = np.zeros((m, m))  # dF_a . dF_b over the ring slots of the stored differences
     chol = np.zeros((m, m))
     rhs = np.zeros(m)
@@ -1718,17 +1677,15 @@ def gauss_seidel(
             x[2 * q] = v[act[q], 0]
             x[2 * q + 1] = v[act[q], 1]
         v_pre[:] = v
-        change = _sweep(
-            ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck, majorised
-        )
+        change = _sweep(ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
         if change <= tol:
             if change == 0.0:
                 return sweep + 1
-            _residual(ncol, oa, diag, eig, visc, dt, majorised, v, v_pre, rho)
+            _residual(ncol, oa, v, v_pre, rho)
             if _dissipates(rho, v, friction, stuck, visc, root_step, dt, rubber):
                 return sweep + 1
         elif coarse and change > coarse_min * tol:
-            _residual(ncol, oa, diag, eig, visc, dt, majorised, v, v_pre, rho)
+            _residual(ncol, oa, v, v_pre, rho)
             _coarse_correct(
                 ncol, oa, diag, cmap, rho, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
                 parent, hv, hd, hr, hx, grad, cfree,
