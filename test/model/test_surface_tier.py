@@ -16,7 +16,9 @@ from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.state import ContactState, NodeArrays, Phase, StageInput
 from fingertip_sim.model.tiers.surface import PrefixMembrane, SurfaceSolver
+from fingertip_sim.model.timeseries import press_slide_profile
 from fingertip_sim.studies.stability import ENERGY_RTOL, cells, run_cell
+from fingertip_sim.studies.tradeoff import SCENES, lumped_gross_slip
 
 D = 1e-3
 V = 5e-3
@@ -338,3 +340,25 @@ def test_stage_work_covers_the_stored_energy_with_the_node_masses(name: str) -> 
     out = run_cell(cell, "surface", COARSE)
     assert out.status == "ok", out.detail
     assert out.energy_margin >= -ENERGY_RTOL
+
+
+def test_the_bench_scene_at_a_long_step_converges_in_every_step() -> None:
+    """The bench's hemisphere (949 nodes) at dt = 1e-2: every step reaches the tolerance, none the sweep cap (a
+    solve that cycled there once cost 3.5 ms per step and quadrupled the friction error)."""
+    sc = SCENES[0]
+    s_star = lumped_gross_slip(sc)
+    dt = 1e-2
+    profile = press_slide_profile(
+        depth=sc.depth, dt=dt, press_time=sc.press_time, speed=sc.speed, slide_distance=sc.slide_factor * s_star,
+        reverse_distance=sc.reverse_factor * s_star,
+    )  # fmt: skip
+    ft = Fingertip(sc.config(tier="surface"))
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    worst = 0
+    for stage in profile:
+        ft.step(stage, dt)
+        worst = max(worst, solver.iterations)
+    assert ft.bundle.n_in_contact(sc.depth) >= 900
+    assert solver.capped_steps == 0
+    assert worst < 100

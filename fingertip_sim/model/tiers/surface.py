@@ -100,9 +100,13 @@ _GHOST_WORK = 1e-8
 _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of the normal load
 _PHASES = tuple(Phase(k) for k in range(4))  # by value
 # Anderson mixing depth of the Gauss-Seidel solve. With the coarse correction, depth matters little beyond 2
-# (bench scene, 949 nodes: sweeps 4135 / 3564 / 3565 / 3574 at depth 0 / 2 / 4 / 8; the worst step 31 sweeps
-# at 2, 42 at 8), and each level costs a pass over the moved nodes per sweep.
+# (bench scene, 949 nodes, dt = 1e-3: 4135 sweeps at depth 0, 3534 at 2 and at 8; the worst step 47 sweeps at 2,
+# 53 at 8), and each level costs a pass over the moved nodes per sweep.
 _ANDERSON = 2
+# A step still unconverged after this many sweeps goes on without Anderson: the sweeps and the coarse correction
+# each lower the potential, Anderson's extrapolation need not, and on a hard step (bench scene, dt = 1e-2) it can
+# cycle with the coarse correction (the change alternating 4e-4 / 4e-3 until the 2000-sweep cap).
+_ANDERSON_SWEEPS = 50
 
 
 def check_dt(dt: float) -> float:
@@ -1106,8 +1110,8 @@ def _build_system(
     rows of a fixed width (``ncol``: the columns < n other than the row, sorted, padded with the row itself and
     zero blocks, so that every neighbour loop has the same length and unrolls), the diagonal blocks likewise
     (``dg[0..2]``; A's includes m_i + dt^2 k_t,i), and A's diagonal blocks plus the viscous friction's dt c A_i I
-    decomposed (``eig``: e, d1, d2 as ``_eigen2``, then 1 / d1 and whether the block is isotropic). ``cmap[0]``: each block's level-1 coarse block (``fine_map``),
-    ``cmap[1]``: the slot of block (c, i) in row c.
+    decomposed (``eig``: e, d1, d2 as ``_eigen2``, then 1 / d1 and whether the block is isotropic).
+    ``cmap[0]``: each block's level-1 coarse block (``fine_map``), ``cmap[1]``: the slot of block (c, i) in row c.
     """
     mass = nodes[N_MASS]
     kt = nodes[N_KT]
@@ -1690,7 +1694,7 @@ def gauss_seidel(
                 ncol, oa, diag, cmap, rho, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
                 parent, hv, hd, hr, hx, grad, cfree,
             )  # fmt: skip
-        if m == 0:
+        if m == 0 or sweep >= _ANDERSON_SWEEPS:
             continue
         for i in range(n):
             if not moved[i] and (v[i, 0] != 0.0 or v[i, 1] != 0.0):
