@@ -47,8 +47,8 @@ from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.state import Phase, StageInput
 from fingertip_sim.model.tiers.seed import SeedSolver
 from fingertip_sim.model.tiers.surface import SurfaceSolver
-from fingertip_sim.model.timeseries import press_slide_profile
-from fingertip_sim.studies.tradeoff import SCENES, Variant, lumped_gross_slip, run_variant, warm_up
+from fingertip_sim.model.timeseries import press_slide_profile, stage_array
+from fingertip_sim.studies.tradeoff import SCENES, Variant, loglog_slope, lumped_gross_slip, run_variant, warm_up
 
 DT = 1e-3
 PHASES = ("press", "stick", "partial slip", "gross slip")
@@ -180,6 +180,59 @@ def scene_run(spacing: float, reference: bool) -> dict[str, Any]:
     return out
 
 
+# The node counts of `fingertip-sim bench`'s cost-against-node-count table (fingertip_sim/commands/bench.py).
+SCALING_SPACINGS = (0.79e-3, 0.5e-3, 0.35e-3, 0.25e-3, 0.18e-3, 0.125e-3, 0.079e-3)
+
+
+def scaling_sweeps(spacings: tuple[float, ...], steps: int = 400) -> list[dict[str, float]]:
+    """The bench's node-count scene (``tradeoff.scaling_study``: press to 1 mm in 10 ms, slide at 5 mm/s, 1 ms
+    steps) through the batch path, split into sweeps per step and the cost of a sweep: where the growth is."""
+    out = []
+    for h in spacings:
+        stages = stage_array(
+            press_slide_profile(depth=1e-3, dt=DT, press_time=0.01, speed=5e-3, slide_distance=steps * 5e-3 * DT)
+        )
+        ft = Fingertip(FingertipConfig(tier="surface", node_spacing=h))
+        solver = ft.solver
+        assert isinstance(solver, SurfaceSolver)
+        ft.run(stages[:20], DT)
+        done = solver.sweeps_total
+        t0 = time.perf_counter()
+        ft.run(stages[20:], DT)
+        wall = time.perf_counter() - t0
+        k = len(stages) - 20
+        n = ft.bundle.n_in_contact(1e-3)
+        sweeps = (solver.sweeps_total - done) / k
+        out.append({"nodes": n, "us": 1e6 * wall / k, "sweeps": sweeps, "ns_node_sweep": 1e9 * wall / k / sweeps / n})
+        print(f"scaling {n} nodes: {out[-1]}", file=sys.stderr)
+    return out
+
+
+def scaling_lines(rows: list[dict[str, float]]) -> list[str]:
+    n = [r["nodes"] for r in rows]
+    # (+ 0.0: a slope that rounds to zero is printed as 0.00, not -0.00)
+    slope = {key: round(loglog_slope(n, [r[key] for r in rows]), 2) + 0.0 for key in ("us", "sweeps", "ns_node_sweep")}
+    lines = [
+        "",
+        "## surface: why the cost grows faster than the node count",
+        "",
+        "The bench's cost-against-node-count scene (hemisphere, 1 mm depth, sliding at 5 mm/s, 1 ms steps, the "
+        "batch path), its cost split into Gauss-Seidel sweeps per step and the cost of a step per sweep and node "
+        "(set-up, outputs and coarse corrections spread over the sweeps). Log-log slopes against the node count: "
+        f"cost {slope['us']:.2f}, sweeps per step {slope['sweeps']:.2f}, cost per sweep and node "
+        f"{slope['ns_node_sweep']:.2f}. A sweep's cost is linear in the nodes; what grows is the number of sweeps: "
+        "the membrane couples the nodes over a physical length (~2 mm), so a finer mesh has more nodes in it and "
+        "more slow, smooth error modes per step, which a sweep damps slowly and the coarse correction (one V-cycle "
+        "per unconverged sweep, kept only if the potential decreases) only in part: the solve is not "
+        "mesh-independent.",
+        "",
+        "| contact nodes | us/step | sweeps per step | ns per sweep and node |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {r['nodes']} | {r['us']:.0f} | {r['sweeps']:.2f} | {r['ns_node_sweep']:.1f} |" for r in rows]
+    return lines
+
+
 def scene_accuracy(r: dict[str, Any], ref_curve: Any) -> str:
     if ref_curve is None:
         return "- | - | - | -"
@@ -299,6 +352,7 @@ def main(argv: list[str] | None = None) -> int:
                 acc_lines.append(f"| {sp * 1e3:g} | {r['nodes']} | {accuracy(r, refs[sp])} |")
     lines += acc_lines
     lines += scene_lines(scene_runs, before)
+    lines += scaling_lines(scaling_sweeps(SCALING_SPACINGS))
     sp0 = spacings[0]
     lines += [
         "",
