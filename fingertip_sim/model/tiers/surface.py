@@ -20,8 +20,9 @@ with viscous friction) opposing its velocity. The step is the minimiser of a str
   per node, a coarse correction for the smooth modes a sweep leaves (``_coarse_correct``: a V-cycle on
   2^l x 2^l aggregates of the lattice, ``CoarseLevels``, for the sliding nodes' linearised potential, kept
   only if the potential decreases) and Anderson acceleration, warm-started from the last step, to
-  ``surface_tolerance``. The membrane of every contact set comes from one incrementally assembled block
-  pattern (``PrefixMembrane``, built with the solver), compacted to the set's own rows when the set changes
+  ``surface_tolerance`` and a residual whose work cannot create energy (``_dissipates``). The membrane of
+  every contact set comes from one incrementally assembled block pattern (``PrefixMembrane``, built with
+  the solver), copied into fixed-width rows of the set's own nodes when the set changes
   (``_build_system``); state, work space and outputs live in buffers in the bundle's gap order. One numba
   kernel (``_advance``) runs steps while the contact set stays: ``run`` hands it a whole batch, ``step`` a
   one-row batch, so both give the same results; no scipy work and no per-node allocation per step.
@@ -1641,15 +1642,15 @@ def gauss_seidel(
     spring's Huber energy of e_i = e0_i + dt v_i (elastic to gamma_crit, then the sliding force) plus the
     viscous part. Each node's 2x2 block problem is solved exactly with its neighbours held (stick when
     the holding impulse is inside the disc, else slide, ``_slide``), so a sweep never increases the
-    potential. ``oa`` (nnz, 4) holds A's off-diagonal blocks (xx, xy, yx, yy) in the compact block-CSR
-    of the contact set (``ncol``, ``_build_system``), ``diag`` (n, 4) its diagonal blocks,
-    ``eig`` those plus dt c_i I decomposed (``_build_system``). Converged when a sweep moves the nodes by
-    at most ``tol`` in impulse units, sum_i |A_ii dv_i|. A sweep that does not converge is followed, for
-    Coulomb friction and above ``coarse_min`` tolerances, by the coarse correction (``_coarse_correct``) of
-    the smooth modes it leaves behind. Sweep and correction are a fixed-point map v -> G(v);
-    Anderson mixing over the last m = len(hist_f) - 1 residuals G(v) - v (type II, regularised normal
-    equations) extrapolates the slow, smooth modes that the membrane's coupling leaves to a plain
-    sweep, and is dropped whenever
+    potential. ``oa`` (n, _WIDTH, 4) holds A's off-diagonal blocks (xx, xy, yx, yy) in the fixed-width rows
+    of the contact set (``ncol``, ``_build_system``), ``diag`` (n, 4) its diagonal blocks, ``eig`` those plus
+    dt c_i I decomposed (``_build_system``). Converged when a sweep moves the nodes by at most ``tol`` in
+    impulse units, sum_i |A_ii dv_i|, and the residual it leaves cannot create energy (``_dissipates``). A
+    sweep that does not converge is followed, for Coulomb friction and above ``coarse_min`` tolerances, by
+    the coarse correction (``_coarse_correct``) of the smooth modes it leaves behind. Sweep and correction
+    are a fixed-point map v -> G(v); Anderson mixing over the last m = len(hist_f) - 1 residuals G(v) - v
+    (type II, regularised normal equations) extrapolates the slow, smooth modes that the membrane's
+    coupling leaves to a plain sweep, in the first ``_ANDERSON_SWEEPS`` sweeps only, and is dropped whenever
     the sweep's change grows (then the next sweep starts from the plain G(v)).
     """
     m = hist_f.shape[0] - 1
