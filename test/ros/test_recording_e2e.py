@@ -33,7 +33,7 @@ from mcap.reader import make_reader
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import PointCloud2
@@ -247,10 +247,13 @@ def test_replay_republishes_with_the_recorded_timing(session: dict[str, Any]) ->
     middleware saw, free of this Python executor's latency): the median |received - recorded interval|
     under 0.3 ms and its 90th percentile under 1 ms. The replayer is a Python process on a 2-core
     machine shared with other jobs, where a preemption of a few ms now and then is the machine's, not
-    the replayer's: a run that misses is repeated once (a real timing fault fails both)."""
+    the replayer's: a run that misses is repeated once (a real timing fault fails both). The wrench is best
+    effort as published; the subscriber here keeps a deep queue so that its own executor falling a few ms
+    behind does not drop messages (with the sensor-data depth of 5 it lost 11 % once in a clean CI run)."""
     bag = session["bag"]
+    deep_best_effort = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)
     topics: dict[str, tuple[type, Any]] = {
-        f"{REC}/wrench": (WrenchStamped, qos_profile_sensor_data),
+        f"{REC}/wrench": (WrenchStamped, deep_best_effort),
         f"{REC}/contact/stick_ratio": (Float32, QoSProfile(depth=5000)),
         f"{REC}/contact/phase": (UInt8, QoSProfile(depth=5000)),
     }
@@ -263,8 +266,8 @@ def test_replay_republishes_with_the_recorded_timing(session: dict[str, Any]) ->
         timing_ok = True
         for topic in topics:
             recorded, received = want[topic], got[topic]
-            if topic.endswith("/wrench"):  # best effort: a few may be lost, none reordered
-                assert len(received) >= 0.98 * len(recorded), topic
+            if topic.endswith("/wrench"):  # best effort: a few may be lost (the run is then repeated), none reordered
+                timing_ok &= len(received) >= 0.98 * len(recorded)
             else:  # reliable: every one of them, in order
                 assert [m for _, _, m in received] == [m for _, m in recorded], topic
             dds = interval_errors_ms(recorded, [(r, m) for r, _, m in received])[1:]  # the first follows discovery
@@ -280,7 +283,7 @@ def test_replay_republishes_with_the_recorded_timing(session: dict[str, Any]) ->
             print(verdicts[-1])  # shown with -s: the numbers behind the verdict
         if timing_ok:
             return
-    raise AssertionError("replay timing off in both runs:\n" + "\n".join(verdicts))
+    raise AssertionError("replay timing or wrench count off in both runs:\n" + "\n".join(verdicts))
 
 
 def test_resimulate_is_bit_identical_and_sees_a_friction_change(session: dict[str, Any]) -> None:
