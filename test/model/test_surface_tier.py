@@ -16,7 +16,7 @@ from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.state import ContactState, NodeArrays, Phase, StageInput
 from fingertip_sim.model.tiers.surface import PrefixMembrane, SurfaceSolver
-from fingertip_sim.model.timeseries import press_slide_profile
+from fingertip_sim.model.timeseries import press_slide_profile, stage_array
 from fingertip_sim.studies.stability import ENERGY_RTOL, cells, run_cell
 from fingertip_sim.studies.tradeoff import SCENES, lumped_gross_slip
 
@@ -362,3 +362,16 @@ def test_the_bench_scene_at_a_long_step_converges_in_every_step() -> None:
     assert ft.bundle.n_in_contact(sc.depth) >= 900
     assert solver.capped_steps == 0
     assert worst < 100
+
+
+def test_a_frictionless_contact_converges_without_the_sweep_cap() -> None:
+    """mu = 0: no dissipation and no stage work through the friction, so the stopping test's energy part rests
+    on its round-off allowance; without one every sliding step ran to the 2000-sweep cap (105 ms per step)."""
+    ft = make(mu_static=0.0, mu_kinetic=0.0, node_spacing=0.5e-3)
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.02, speed=V, slide_distance=0.5e-3))
+    out = ft.run(stages, 1e-3)
+    assert solver.capped_steps == 0
+    assert solver.sweeps_total < 5 * len(stages)
+    assert np.all(np.abs(out.force[:, :2]) < 1e-9)  # and no friction force at all

@@ -98,6 +98,9 @@ _COARSE_MIN = 3.0
 # A step's residual may do at most this fraction of the stage's work beside half the dissipation: the energy
 # balance's round-off (stability.ENERGY_RTOL is 1e-7 of the whole run's work), for steps that dissipate nothing.
 _GHOST_WORK = 1e-8
+# ... and at most this fraction of the normal springs' energy: round-off (a frictionless contact has neither
+# dissipation nor stage work through its friction, and asking for less than this ran it to the sweep cap).
+_GHOST_ENERGY = 1e-11
 _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of the normal load
 _PHASES = tuple(Phase(k) for k in range(4))  # by value
 # Anderson mixing depth of the Gauss-Seidel solve. With the coarse correction, depth matters little beyond 2
@@ -1568,9 +1571,12 @@ def _dissipates(
     root_step: FloatArray,
     dt: float,
     rubber: bool,
+    allowance: float,
 ) -> bool:
     """Whether the work of the residual ``rho`` a sweep leaves (``_residual``) is at most half the step's
-    dissipation (plus ``_GHOST_WORK`` of the stage's work), so that a step stopped at the tolerance still never
+    dissipation plus ``_GHOST_WORK`` of the stage's work through the friction and ``allowance`` (round-off: a
+    fraction ``_GHOST_ENERGY`` of the normal springs' energy, for a contact that neither dissipates nor takes
+    work through its friction, as a frictionless one), so that a step stopped at the tolerance still never
     creates energy.
 
     The residual is a force the outputs do not show: it moves with the free end (v_i) and is missing from the
@@ -1592,7 +1598,7 @@ def _dissipates(
             loss -= friction[i, 0] * vx + friction[i, 1] * vy
         elif rubber:
             loss += visc[i] * (vx * vx + vy * vy)
-    return abs(ghost) <= 0.5 * dt * loss + _GHOST_WORK * stage
+    return abs(ghost) <= 0.5 * dt * loss + _GHOST_WORK * stage + allowance
 
 
 @njit(cache=True, nogil=True)
@@ -1633,6 +1639,7 @@ def gauss_seidel(
     coarse_min: float,
     cfree: BoolArray,
     root_step: FloatArray,
+    allowance: float,
 ) -> int:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped).
 
@@ -1687,7 +1694,7 @@ def gauss_seidel(
             if change == 0.0:
                 return sweep + 1
             _residual(ncol, oa, v, v_pre, rho)
-            if _dissipates(rho, v, friction, stuck, visc, root_step, dt, rubber):
+            if _dissipates(rho, v, friction, stuck, visc, root_step, dt, rubber, allowance):
                 return sweep + 1
         elif coarse and change > coarse_min * tol:
             _residual(ncol, oa, v, v_pre, rho)
@@ -2123,11 +2130,15 @@ def _advance(
             ku, st, stuck, work, b,
         )  # fmt: skip
         ctl[C_THETA] = theta
+        normal_energy = 0.0
+        fn = work[W_FN]
+        for i in range(n):
+            normal_energy += 0.5 * fn[i] * (depth - gap[i])
         sweeps = gauss_seidel(
             ncol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
             work[W_KC, :n], st[S_E0, :n], dt, rubber, ctl[C_TOL] * capacity * dt, max_sweeps, hist_f, hist_g,
             st[S_FRIC, :n], stuck[:n], coarse, cmap, agg, off, nact, cl_ptr, cl_col, up_map, parent, hv, hd, hr, hx,
-            work[W_GX : W_TANGENT + 1], _COARSE_MIN, cfree, st[S_DROOT, :n],
+            work[W_GX : W_TANGENT + 1], _COARSE_MIN, cfree, st[S_DROOT, :n], _GHOST_ENERGY * normal_energy,
         )  # fmt: skip
         ctl[C_ITER] = min(sweeps, max_sweeps)
         ctl[C_SWEEPS] += min(sweeps, max_sweeps)
