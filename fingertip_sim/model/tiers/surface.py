@@ -103,14 +103,10 @@ _GHOST_WORK = 1e-8
 _GHOST_ENERGY = 1e-11
 _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of the normal load
 _PHASES = tuple(Phase(k) for k in range(4))  # by value
-# Anderson mixing depth of the Gauss-Seidel solve. With the coarse correction, depth matters little beyond 2
-# (bench scene, 949 nodes, dt = 1e-3: 4135 sweeps at depth 0, 3534 at 2 and at 8; the worst step 47 sweeps at 2,
-# 53 at 8), and each level costs a pass over the moved nodes per sweep.
-_ANDERSON = 2
-# A step still unconverged after this many sweeps goes on without Anderson: the sweeps and the coarse correction
-# each lower the potential, Anderson's extrapolation need not, and on a hard step (bench scene, dt = 1e-2) it can
-# cycle with the coarse correction (the change alternating 4e-4 / 4e-3 until the 2000-sweep cap).
-_ANDERSON_SWEEPS = 50
+# Anderson mixing depth of the Gauss-Seidel solve: 8 halves the worst step's sweeps against 5. Measured: depth 2
+# (3534 sweeps on the bench scene, as 8), or dropping Anderson after 50 sweeps of a step, leaves viscosity 1e6 Pa s
+# (an A dominated by the viscous membrane) 20-30 steps of 320 at the 2000-sweep cap; depth 8 throughout none.
+_ANDERSON = 8
 
 
 def check_dt(dt: float) -> float:
@@ -1204,8 +1200,9 @@ def _slide(eig: FloatArray, i: int, rx: float, ry: float, w: float, guess: float
         pp = a1 * a2
         step = pp * (q1 * a2s + q2 * a1s - pp * pp) / (2.0 * (q1 * d1 * a2s * a2 + q2 * d2 * a1s * a1))
         s = max(s + step, low)
-        # quadratic convergence: a step of relative size e leaves an error of order e^2 (here <= ~1e-8)
-        if abs(step) <= 1e-4 * s:
+        # quadratic convergence: the error left after a step of relative size e is ~e^2. Solved to round-off:
+        # stopped at a step of 1e-4 (error ~1e-8), hard steps cycled (Anderson extrapolates an inexact map)
+        if abs(step) <= 1e-7 * s:
             break
     a1 = d1 * s + w
     a2 = d2 * s + w
@@ -1657,7 +1654,7 @@ def gauss_seidel(
     the coarse correction (``_coarse_correct``) of the smooth modes it leaves behind. Sweep and correction
     are a fixed-point map v -> G(v); Anderson mixing over the last m = len(hist_f) - 1 residuals G(v) - v
     (type II, regularised normal equations) extrapolates the slow, smooth modes that the membrane's
-    coupling leaves to a plain sweep, in the first ``_ANDERSON_SWEEPS`` sweeps only, and is dropped whenever
+    coupling leaves to a plain sweep, and is dropped whenever
     the sweep's change grows (then the next sweep starts from the plain G(v)).
     """
     m = hist_f.shape[0] - 1
@@ -1702,7 +1699,7 @@ def gauss_seidel(
                 ncol, oa, diag, cmap, rho, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
                 parent, hv, hd, hr, hx, grad, cfree,
             )  # fmt: skip
-        if m == 0 or sweep >= _ANDERSON_SWEEPS:
+        if m == 0:
             continue
         for i in range(n):
             if not moved[i] and (v[i, 0] != 0.0 or v[i, 1] != 0.0):
