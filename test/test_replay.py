@@ -17,7 +17,7 @@ rclpy = pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float32  # noqa: E402
 
@@ -79,9 +79,10 @@ def replay_and_compare(bag: Path, written: list[tuple[str, int, float]]) -> str 
 
             return callback
 
-        sub_node.create_subscription(
-            WrenchStamped, "/replay_test/wrench", on("/replay_test/wrench"), qos_profile_sensor_data
-        )
+        # best effort as published, but a deep queue: with the sensor-data depth of 5 this subscriber's own
+        # executor falling a few ms behind dropped 18 messages once in a clean CI run
+        deep_best_effort = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        sub_node.create_subscription(WrenchStamped, "/replay_test/wrench", on("/replay_test/wrench"), deep_best_effort)
         sub_node.create_subscription(Float32, "/replay_test/stick_ratio", on("/replay_test/stick_ratio"), 10)
         sub_node.create_subscription(
             Clock, "/clock", lambda m: clocks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec), 10
