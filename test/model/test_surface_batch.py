@@ -103,17 +103,35 @@ def test_coarse_levels_are_prefixes_and_nest() -> None:
         assert np.all(members // 2 == members[0] // 2)
 
 
-def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential() -> None:
-    """The level-1 system assembled by the kernel equals P^T H P (P: aggregate indicators on the sliding nodes,
-    H the linearised Hessian), and the corrected velocities have a lower step potential: in gross slip from an
-    empty cache, then with a third of the nodes stuck and back (the cache's incremental updates). And after a
-    sweep, the residual ``_residual`` returns is A v - b - dt f, the gradient the correction takes."""
+def slid(distance: float) -> tuple[SurfaceSolver, int]:
+    """A 0.5 mm-grid solver pressed to D and slid ``distance`` at 5 mm/s, and its contact-node count."""
     ft = make(node_spacing=0.5e-3)
     solver = ft.solver
     assert isinstance(solver, SurfaceSolver)
-    stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.01, speed=5e-3, slide_distance=2e-3))
+    stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.01, speed=5e-3, slide_distance=distance))
     ft.run(stages, 1e-3)
-    n = ft.bundle.n_in_contact(D)
+    return solver, ft.bundle.n_in_contact(D)
+
+
+def system_matrix(solver: SurfaceSolver, n: int) -> sp.csr_matrix:
+    """A of the current contact set assembled from the kernel's diagonal blocks and fixed-width rows."""
+    ncol, oa, diag = solver._ncol, solver._ofd[0], solver._dg[0]
+    rows, cols, vals = [], [], []
+    for i in range(n):
+        for c, blk in [(i, diag[i])] + [(int(ncol[i, j]), oa[i, j]) for j in range(sf._WIDTH) if ncol[i, j] != i]:
+            for q in range(2):
+                for r in range(2):
+                    rows.append(2 * i + q)
+                    cols.append(2 * c + r)
+                    vals.append(blk[2 * q + r])
+    return sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))
+
+
+def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential() -> None:
+    """The level-1 system assembled by the kernel equals P^T H P (P: aggregate indicators on the sliding nodes,
+    H the linearised Hessian), and the corrected velocities have a lower step potential: in gross slip from an
+    empty cache, then with a third of the nodes stuck and back (the cache's incremental updates)."""
+    solver, n = slid(2e-3)
     dt = 1e-3
     v0 = solver._state[sf.S_V, :n].copy()
     assert not solver._stuck[:n].any()  # gross slip
@@ -124,15 +142,7 @@ def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential(
     b = solver._b[: 2 * n]
     limit = solver._work[sf.W_LIMIT, :n]
     visc = solver._work[sf.W_VISC, :n]
-    rows, cols, vals = [], [], []
-    for i in range(n):
-        for c, blk in [(i, diag[i])] + [(int(ncol[i, j]), oa[i, j]) for j in range(sf._WIDTH) if ncol[i, j] != i]:
-            for q in range(2):
-                for r in range(2):
-                    rows.append(2 * i + q)
-                    cols.append(2 * c + r)
-                    vals.append(blk[2 * q + r])
-    a = sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))
+    a = system_matrix(solver, n)
 
     def potential(u: np.ndarray) -> float:
         f = u.ravel()
@@ -205,12 +215,7 @@ def test_a_mesh_wider_than_the_rows_is_refused_by_name() -> None:
 
 def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
     """``_residual`` (the later neighbours' updates) equals A v - b - dt f computed in full after one sweep."""
-    ft = make(node_spacing=0.5e-3)
-    solver = ft.solver
-    assert isinstance(solver, SurfaceSolver)
-    stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.01, speed=5e-3, slide_distance=0.6e-3))
-    ft.run(stages, 1e-3)
-    n = ft.bundle.n_in_contact(D)
+    solver, n = slid(0.6e-3)
     dt = 1e-3
     st, w = solver._state, solver._work
     assert 0 < int(solver._stuck[:n].sum()) < n  # partial slip: both kinds of node
@@ -225,14 +230,7 @@ def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
     )  # fmt: skip
     rho = np.zeros((n, 2))
     sf._residual(solver._ncol, solver._ofd[0], v, v_pre, rho)
-    full = np.zeros((n, 2))
-    for i in range(n):
-        blk = solver._dg[0][i].reshape(2, 2) @ v[i]
-        for j in range(sf._WIDTH):
-            c = int(solver._ncol[i, j])
-            if c != i:
-                blk = blk + solver._ofd[0][i, j].reshape(2, 2) @ v[c]
-        full[i] = blk - solver._b[2 * i : 2 * i + 2] - dt * st[sf.S_FRIC, i]
+    full = (system_matrix(solver, n) @ v.ravel() - solver._b[: 2 * n]).reshape(n, 2) - dt * st[sf.S_FRIC, :n]
     scale = float(np.abs(solver._b[: 2 * n]).max())
     np.testing.assert_allclose(rho, full, rtol=0.0, atol=1e-9 * scale)
     assert float(np.abs(rho).max()) > 1e-6 * scale  # the sweep did leave a residual to find
