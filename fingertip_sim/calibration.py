@@ -21,6 +21,15 @@ and the largest relative error. ``calibrate_staged`` fits in stages, each from t
 result (the material first, then the geometry with it), and ``at_bounds`` names the fitted parameters
 that end at a range's end. ``SEED002_GEOMETRY_BOUNDS`` are the ranges of an adult index finger for a
 finger whose geometry is unknown (seed 002's), with their sources.
+
+Friction fit (``calibrate_friction``): CoF rows only, and only the friction law's single level parameter
+(``FRICTION_LEVEL``: rubber K, adhesive tau_k, Coulomb mu_k; its static partner scaled with it) on a
+contact kept exactly as the given configuration has it (no contact parameter changes, the normal
+response is built once): at a fixed contact the sliding friction is proportional to that level, so
+the level sets the CoF's magnitude and its fall with load is the contact model's (for the local rubber
+law, ``rubber_normalize = False``, through the contact's pressure distribution; normalised rubber gives
+exactly K N^(-1/3) whatever the contact). Same objective (sum of squared log errors) and the same
+bounded Nelder-Mead as ``calibrate``.
 """
 
 from __future__ import annotations
@@ -58,6 +67,7 @@ BOUNDS: dict[str, tuple[float, float, bool]] = {
     "fingerpad_core_offset": (-3.0e-3, 3.0e-3, False),
     "fingerpad_modulus_gradient": (-2.0, 8.0, False),
     "rubber_k": (0.05, 20.0, True),
+    "adhesive_shear_kinetic": (100.0, 1.0e5, True),
     "mu_kinetic": (0.01, 10.0, True),
     "mu_static": (0.01, 10.0, True),
 }
@@ -77,6 +87,11 @@ BOUNDS: dict[str, tuple[float, float, bool]] = {
 # Bulk compliance is not among them: the contact area depends on the pad depth at a force only, so an area-only
 # fit cannot see the bulk yield in series (``calibrate --predict`` compares the model's stage depth with
 # Table 1's depths instead).
+# The one parameter of each friction law that sets its level (friction proportional to it at a fixed contact),
+# and the static partner that ``calibrate_friction`` scales with it (their ratio kept).
+FRICTION_LEVEL: dict[str, str] = {"rubber": "rubber_k", "adhesive": "adhesive_shear_kinetic", "coulomb": "mu_kinetic"}
+FRICTION_TIED: dict[str, str] = {"adhesive_shear_kinetic": "adhesive_shear_static", "mu_kinetic": "mu_static"}
+
 SEED002_GEOMETRY_BOUNDS: dict[str, tuple[float, float, bool]] = {
     "fingerpad_major": (7.0e-3, 10.5e-3, False),
     "fingerpad_minor": (5.5e-3, 7.5e-3, False),
@@ -255,15 +270,19 @@ class NormalResponse:
         y = self._y[:k]
         return float(np.max(y) - np.min(y) + self.bundle.spacing)
 
-    def cof(self, force: float) -> float:
-        """Total kinetic friction limit of the contact at ``force`` over ``force`` (the configured law)."""
+    def cof(self, force: float, friction: FrictionParams | None = None) -> float:
+        """Total kinetic friction limit of the contact at ``force`` over ``force``.
+
+        The configured law, or ``friction`` on the same contact (the friction does not change the normal
+        response, so a friction fit evaluates its trials on one response).
+        """
         k = max(self._prefix(force), 1)
         d = self.pad_depth(force)
         q = self.config.tissue_exponent
         fn = np.empty(k)
         column_forces(d, self._gap[:k], self._kn[:k], self._len[:k], q, fn, np.empty(k))
         fn *= force / max(float(np.sum(fn)), 1e-300)  # the interpolated depth's small force error
-        _, kinetic = limits(FrictionParams.from_config(self.config), fn, self._area[:k])
+        _, kinetic = limits(friction or FrictionParams.from_config(self.config), fn, self._area[:k])
         return float(np.sum(kinetic)) / force
 
     def value(self, quantity: str, force: float) -> float:
@@ -351,17 +370,22 @@ class _Mapping:
         return tuple(out)
 
 
+def log_error(model: FloatArray, rows: Sequence[Measurement]) -> float:
+    """Weighted sum of squared log errors of ``model`` (one value per row) over the measured values."""
+    if not np.all(np.isfinite(model)) or np.any(model <= 0.0):
+        return PENALTY
+    meas = np.array([m.value for m in rows])
+    w = np.array([m.weight for m in rows])
+    return float(np.sum(w * np.log(model / meas) ** 2))
+
+
 def objective(config: FingertipConfig, rows: Sequence[Measurement]) -> float:
     """Weighted sum of squared log errors, model over measured; PENALTY if the model refuses."""
     try:
         model = predict(config, rows)
     except (ConfigError, ValueError, ZeroDivisionError):
         return PENALTY
-    if not np.all(np.isfinite(model)) or np.any(model <= 0.0):
-        return PENALTY
-    meas = np.array([m.value for m in rows])
-    w = np.array([m.weight for m in rows])
-    return float(np.sum(w * np.log(model / meas) ** 2))
+    return log_error(model, rows)
 
 
 def calibrate(
@@ -469,6 +493,111 @@ def at_bounds(result: FitResult, bounds: dict[str, tuple[float, float, bool]] | 
         elif u >= 1.0 - tol:
             out.append((name, "upper"))
     return out
+
+
+@dataclasses.dataclass(frozen=True)
+class FrictionFit:
+    """A fit of one friction law's level parameter to CoF rows on a fixed contact (``calibrate_friction``)."""
+
+    config: FingertipConfig  # the contact of the base configuration, the law and its fitted level
+    law: str
+    normalize: bool  # rubber_normalize (only the rubber law reads it)
+    name: str  # the level parameter (FRICTION_LEVEL)
+    start: float
+    fitted: float
+    objective_start: float
+    objective: float
+    evaluations: int
+    model: tuple[float, ...]  # the model's CoF at each row, fitted level
+    quality: list[Quality]
+
+
+def friction_config(base: FingertipConfig, law: str, level: float | None = None, *,
+                    normalize: bool | None = None) -> FingertipConfig:
+    """``base`` with friction ``law`` at ``level`` (its FRICTION_LEVEL parameter; the static partner scaled
+    by the same factor), ``rubber_normalize`` = ``normalize`` if given; every other field as ``base``."""
+    if law not in FRICTION_LEVEL:
+        raise ConfigError(f"friction law {law!r}: not one of {', '.join(FRICTION_LEVEL)}")
+    changes: dict[str, Any] = {"friction_law": law}
+    if normalize is not None:
+        changes["rubber_normalize"] = normalize
+    if level is not None:
+        name = FRICTION_LEVEL[law]
+        changes[name] = level
+        tied = FRICTION_TIED.get(name)
+        if tied is not None:
+            old = float(getattr(base, name))
+            changes[tied] = float(getattr(base, tied)) * level / old if old > 0.0 else level
+    return replace_validated(base, **changes)  # type: ignore[no-any-return]
+
+
+def calibrate_friction(
+    base: FingertipConfig,
+    rows: Sequence[Measurement],
+    law: str,
+    *,
+    normalize: bool | None = None,
+    maxiter: int = 200,
+    restarts: int = 1,
+    progress: Callable[[float], None] | None = None,
+) -> FrictionFit:
+    """Fit only the level parameter of friction ``law`` to CoF ``rows``; the contact is ``base``'s, unchanged.
+
+    Bounded Nelder-Mead (``BOUNDS`` of the level, log scale) on the same objective as ``calibrate``, started
+    from ``base``'s value of the level. The normal response is built once per orientation from ``base`` and
+    each trial only changes the friction (``NormalResponse.cof(force, friction)``), so the contact cannot move.
+    """
+    if not rows or any(m.quantity != "cof" for m in rows):
+        raise ConfigError("calibrate_friction fits the friction level to CoF rows only (quantity 'cof')")
+    name = FRICTION_LEVEL.get(law, "")
+    start_config = friction_config(base, law, normalize=normalize)
+    mapping = _Mapping([name], BOUNDS)
+    responses: dict[float, NormalResponse] = {}
+    for m in rows:
+        if m.theta not in responses:
+            responses[m.theta] = NormalResponse(start_config, m.theta)
+
+    def model_of(c: FingertipConfig) -> FloatArray:
+        friction = FrictionParams.from_config(c)
+        return np.array([responses[m.theta].cof(m.force, friction) for m in rows])
+
+    def config_of(z: FloatArray) -> FingertipConfig | None:
+        try:
+            return friction_config(start_config, law, mapping.from_unit(z)[0])
+        except ConfigError:
+            return None
+
+    def f(z: FloatArray) -> float:
+        c = config_of(z)
+        value = PENALTY if c is None else log_error(model_of(c), rows)
+        if progress is not None:
+            progress(value)
+        return value
+
+    start = float(getattr(start_config, name))
+    z = mapping.to_unit([start])
+    f_start = f(z)
+    evaluations, fun = 1, f_start
+    for _ in range(1 + max(restarts, 0)):
+        res = minimize(f, z, method="Nelder-Mead", bounds=[(0.0, 1.0)],
+                       options={"maxiter": maxiter, "xatol": 1e-7, "fatol": 1e-12})
+        evaluations += int(res.nfev)
+        if res.fun <= fun:
+            z, fun = np.asarray(res.x), float(res.fun)
+    config = config_of(z) or start_config
+    model = model_of(config)
+    return FrictionFit(config=config, law=law, normalize=config.rubber_normalize, name=name, start=start,
+                       fitted=float(getattr(config, name)), objective_start=f_start, objective=fun,
+                       evaluations=evaluations, model=tuple(float(v) for v in model), quality=quality(rows, model))
+
+
+def level_optimum(fit: FrictionFit, rows: Sequence[Measurement]) -> float:
+    """The closed-form optimum of the level for ``fit``'s rows: at a fixed contact the CoF is proportional to
+    the level, so the weighted squared log error is least at level * exp(weighted mean of log(meas / model)).
+    A check of the simplex's answer, not used by the fit."""
+    w = np.array([m.weight for m in rows])
+    ratio = np.log(np.array([m.value for m in rows]) / np.array(fit.model))
+    return float(fit.fitted * math.exp(float(np.sum(w * ratio) / np.sum(w))))
 
 
 # --- ROS parameter files ---------------------------------------------------------------------------------

@@ -66,7 +66,7 @@ def test_rotation_stiffens_and_shrinks_the_contact() -> None:
 def test_power_law_fit_is_exact_on_a_power_law() -> None:
     x = np.geomspace(0.1, 2.0, 7)
     k, m = cal.fit_power_law(x, 3.0 * x**0.27)
-    assert (k, m) == (pytest.approx(3.0, rel=1e-12), pytest.approx(0.27, rel=1e-12))
+    assert k == pytest.approx(3.0, rel=1e-12) and m == pytest.approx(0.27, rel=1e-12)
 
 
 def test_measurements_validate_and_round_trip(tmp_path: Path) -> None:
@@ -176,17 +176,33 @@ def test_seed002_study_writes_a_row_per_table_row(tmp_path: Path) -> None:
     from fingertip_sim.commands.calibrate import seed002_study
 
     table = cal.seed002_rows(SEED002)
-    text, fig = seed002_study(PAD, REFERENCE, SEED002_FIT, 1.06, tmp_path, True, ["fingerpad_modulus_gradient"],
-                              maxiter=12)
+    out = tmp_path / "seed002_finger.yaml"
+    text, fig, summary = seed002_study(PAD, REFERENCE, SEED002_FIT, 1.06, tmp_path, True,
+                                       ["fingerpad_modulus_gradient"], maxiter=12, params_out=out)
     assert fig.exists() and fig.stat().st_size > 0
     for t in table:  # one row per Table 1 row in each of the two result tables (main fit and sensitivity)
         row = f"| {t['depth'] * 1e3:g} | {t['force']:g} | {t['area'] * 1e6:g} |"
         assert text.count(row) == 2, row
-    verdict = text.split("**Against the 10 % target.**", 1)[1].split("\n", 1)[0]
+        assert text.count(f"| {t['force']:g} | {t['cof']:g} |") == 1  # and once in the fitted-friction table
+    verdict = text.split("**Against the 10 % target, no friction parameter fitted** (the parameter-free "
+                         "prediction). ", 1)[1].split("\n", 1)[0]
     for t in table:
         assert verdict.split("CoF rubber")[0].count(f"{t['force']:g} N") == 1  # each row judged, once
     # the rubber law's 0.12 N miss is seed 002's own K N^(2/3) miss (-12.6 %), whatever the contact
     assert "**outside** at 0.12 N (-12.6 %)" in verdict.split("CoF rubber")[1].split("CoF adhesive")[0]
+    fitted = text.split("**Against the 10 % target, K fitted to the CoF column.**", 1)[1].split("\n", 1)[0]
+    for part in fitted.split(". CoF (")[1:]:  # each fitted law judges each row once
+        assert part.startswith(("a) rubber, local", "b) rubber, normalised", "c) adhesive"))
+        for t in table:
+            assert part.count(f"{t['force']:g} N") == 1, part
+    assert len(fitted.split(". CoF (")) == 4
+    assert "K fitted" in summary and "rubber_normalize = False" in summary
+    # the YAML: the main contact with the fitted local rubber law, loadable as the node's parameters
+    loaded = cal.read_ros_yaml(out)
+    assert (loaded.shape, loaded.tier, loaded.friction_law, loaded.rubber_normalize) == (
+        "fingerpad", "bundle", "rubber", False)
+    assert loaded.fingerpad_inclination == pytest.approx(math.radians(30.0))
+    assert f"{loaded.rubber_k:.4g} N^(1/3)" in text
 
 
 # a document as docs/fingerpad.md is laid out: hand-written text around the two generators' blocks, with
@@ -247,7 +263,8 @@ def test_predict_keeps_the_sliding_section_and_hand_written_text(tmp_path: Path,
     from fingertip_sim.commands import calibrate as cmd
 
     # seed 002's area fits are the expensive part and are tested above; here only where the text goes
-    monkeypatch.setattr(cmd, "seed002_study", lambda *a, **k: ("SEED 002 STUB\n", tmp_path / "figures" / "s.png"))
+    monkeypatch.setattr(cmd, "seed002_study",
+                        lambda *a, **k: ("SEED 002 STUB\n", tmp_path / "figures" / "s.png", "COF STUB."))
     params = tmp_path / "pad.yaml"
     cal.write_ros_yaml(PAD, params, "test pad")
     doc = tmp_path / "fingerpad.md"
@@ -264,3 +281,122 @@ def test_predict_keeps_the_sliding_section_and_hand_written_text(tmp_path: Path,
     assert block.startswith("\n# The human fingerpad: calibration and predictions\n")
     assert "SEED 002 STUB" in block and "old numbers" not in block
     assert "previous step's tangential and normal" in block
+    assert "COF STUB." in block and "{seed002_cof}" not in block
+
+
+# --- friction fit: only the friction law's level, on a fixed contact -------------------------------------------------
+
+SEED002_FORCES = (0.12, 0.198, 0.384, 0.454)
+FRICTION_FIELDS = {"friction_law", "rubber_normalize", "rubber_k", "adhesive_shear_kinetic", "adhesive_shear_static"}
+PAD30 = dataclasses.replace(PAD, fingerpad_inclination=math.radians(30.0), friction_law="rubber", rubber_k=1.06)
+
+
+@pytest.mark.parametrize(("law", "normalize", "name", "true"), [
+    ("rubber", False, "rubber_k", 0.83),  # seed 002's local law: the CoF's trend from the pressure distribution
+    ("rubber", True, "rubber_k", 1.41),
+    ("adhesive", None, "adhesive_shear_kinetic", 3700.0),
+])
+def test_friction_fit_recovers_a_known_level_and_leaves_the_contact(law: str, normalize: bool | None, name: str,
+                                                                    true: float) -> None:
+    truth = cal.friction_config(PAD30, law, true, normalize=normalize)
+    r_true = cal.NormalResponse(truth, 0.0)
+    rows = [cal.Measurement("cof", 0.0, f, r_true.cof(f)) for f in SEED002_FORCES]  # made by the model itself
+    seen: list[float] = []
+    fit = cal.calibrate_friction(PAD30, rows, law, normalize=normalize, progress=seen.append)
+    assert fit.name == name and fit.start == pytest.approx(getattr(cal.friction_config(PAD30, law), name))
+    assert abs(fit.start / true - 1.0) > 0.2  # started well away from the truth
+    assert fit.fitted == pytest.approx(true, rel=1e-5)
+    assert getattr(fit.config, name) == fit.fitted
+    assert fit.objective < 1e-9 < fit.objective_start
+    assert fit.quality[0].max_rel_error < 1e-4 and fit.quality[0].r2 > 0.999999
+    assert len(seen) == fit.evaluations
+    # the contact is the base's: every non-friction parameter identical, so the same normal response
+    changed = {f.name for f in dataclasses.fields(FingertipConfig)
+               if getattr(fit.config, f.name) != getattr(PAD30, f.name)}
+    assert changed <= FRICTION_FIELDS
+    r_fit, r_base = cal.NormalResponse(fit.config, 0.0), cal.NormalResponse(PAD30, 0.0)
+    for f in SEED002_FORCES:
+        assert r_fit.area(f) == r_base.area(f) and r_fit.stage_depth(f) == r_base.stage_depth(f)
+    # the fit's reported CoF is the fitted configuration's, built afresh
+    assert fit.model == pytest.approx([r_fit.cof(f) for f in SEED002_FORCES], rel=1e-12)
+    assert fit.config.adhesive_shear_static >= fit.config.adhesive_shear_kinetic
+
+
+@needs_reference
+def test_friction_fit_of_table1_is_the_level_optimum() -> None:
+    table = cal.seed002_rows(SEED002)
+    rows = [cal.Measurement("cof", 0.0, t["force"], t["cof"]) for t in table]
+    fits = {nz: cal.calibrate_friction(PAD30, rows, "rubber", normalize=nz) for nz in (False, True)}
+    for fit in fits.values():
+        assert fit.fitted == pytest.approx(cal.level_optimum(fit, rows), rel=1e-5)
+    # normalised: K N^(2/3) whatever the contact, so K is the log-mean of CoF N^(1/3) over the rows
+    k = math.exp(float(np.mean([math.log(t["cof"] * t["force"] ** (1.0 / 3.0)) for t in table])))
+    assert fits[True].fitted == pytest.approx(k, rel=1e-5)
+    # local (seed 002's tau_crit = K sigma^(2/3) / A^(1/3)): F <= K N^(2/3) (Jensen), so a larger K for the same CoF
+    assert fits[False].fitted > fits[True].fitted
+    assert all(m <= fits[False].fitted * f ** (-1.0 / 3.0) * (1 + 1e-12)
+               for m, f in zip(fits[False].model, SEED002_FORCES, strict=True))
+    with pytest.raises(ConfigError, match="CoF rows only"):
+        cal.calibrate_friction(PAD30, [cal.Measurement("area_mm2", 0.0, 0.12, 49.4e-6)], "rubber")
+    with pytest.raises(ConfigError, match="friction law"):
+        cal.friction_config(PAD30, "viscous")
+
+
+def _ros_round_trip(path: Path) -> FingertipConfig:
+    """The model configuration the node gets from a parameter file (ros_params.apply_changes), types checked."""
+    from rclpy.parameter import Parameter
+
+    from fingertip_sim.ros_params import apply_changes
+
+    model = yaml.safe_load(path.read_text())["fingertip_node"]["ros__parameters"]["model"]
+    default = FingertipConfig()
+    for k, v in model.items():
+        assert type(v) is type(getattr(default, k)), k  # a double written as an integer would be refused by ROS
+    configs = {"model.": default}
+    params = [Parameter(f"model.{k}", value=v) for k, v in model.items()]  # type: ignore[no-untyped-call]
+    out: FingertipConfig = apply_changes(configs, params)["model."]
+    return out
+
+
+def test_seed002_params_yaml_round_trips(tmp_path: Path) -> None:
+    from fingertip_sim.commands.calibrate import Seed002Fit, write_seed002_params
+
+    names = ("youngs_modulus", "fingerpad_major")
+    contact = dataclasses.replace(PAD30, youngs_modulus=1.8e4, fingerpad_major=9.3e-3)
+    result = cal.FitResult(contact, names, (5.0e3, 8.55e-3), (1.8e4, 9.3e-3), 0.2, 0.01, 10,
+                           [cal.Quality("area_mm2", 0.0, 4, 0.95, 0.06)])
+    area = Seed002Fit(result, [], [], [], [], 5889.0, [])
+    rows = [cal.Measurement("cof", 0.0, f, 1.2 * f ** (-1.0 / 3.0)) for f in SEED002_FORCES]
+    friction = cal.calibrate_friction(contact, rows, "rubber", normalize=False, maxiter=60)
+    path = write_seed002_params(area, friction, tmp_path / "seed002_finger.yaml", "config/human_index.yaml")
+    text = path.read_text()
+    assert "rubber_k = " in text and "nothing of the contact refitted" in text
+    loaded = cal.read_ros_yaml(path)
+    assert loaded == friction.config
+    assert not loaded.rubber_normalize and loaded.rubber_k == friction.fitted
+    assert _ros_round_trip(path) == loaded
+
+
+CONFIG_SEED002 = Path(__file__).resolve().parents[1] / "config" / "seed002_finger.yaml"
+
+
+def test_committed_seed002_finger_loads_in_the_node() -> None:
+    from fingertip_sim.model.tiers import check_support
+
+    config = cal.read_ros_yaml(CONFIG_SEED002)
+    assert (config.shape, config.tier, config.friction_law, config.rubber_normalize) == (
+        "fingerpad", "bundle", "rubber", False)
+    assert config.fingerpad_inclination == pytest.approx(math.radians(30.0))
+    check_support(config)
+    assert _ros_round_trip(CONFIG_SEED002) == config
+
+
+@pytest.mark.xfail(strict=True, reason="model/tiers/bundle.py _FingerpadPath.max_stage_depth returns 0 m when the "
+                   "columns cannot reach MAX_PAD_FORCE even fully compressed (seed 002's near-linear tissue, "
+                   "tissue_exponent at its lower bound), so the node's stage cannot press this finger; reported, "
+                   "not fixed here (model/ is not this test's module)")
+def test_committed_seed002_finger_can_press_to_table1_forces() -> None:
+    from fingertip_sim.model.fingertip import Fingertip
+
+    config = cal.read_ros_yaml(CONFIG_SEED002)
+    assert Fingertip(config).max_depth >= cal.NormalResponse(config, 0.0).stage_depth(0.454)

@@ -11,10 +11,17 @@ Predict (``--predict``): with the parameters of ``--params``, orientation alone 
 and area-force laws at every angle of ``--angles`` (fitted with seed 001's power laws over 0.1-2 N);
 seed 002's Table 1 is matched after calibrating on area alone (``--seed002-fit``: by default the tissue,
 then the fingerpad geometry within an adult index finger's ranges, since seed 002's finger is not S1;
-``--seed002-also``: a second fit with more parameters freed, as a sensitivity), its CoF predicted by
-rubber friction with K = ``--rubber-k`` and by the adhesive law on the same contact. Writes its block
-of ``docs/fingerpad.md`` (between its markers, ``write_generated``: the sliding section of
-``fingertip-sim fingerpad-study`` and hand-written text outside the markers are kept) and its figures.
+``--seed002-also``: a second fit with more parameters freed, as a sensitivity). Its CoF is shown twice on
+that contact: predicted with no friction parameter fitted (rubber friction with seed 002's K =
+``--rubber-k``, and the adhesive law with tau = seed 002's K / C), and with the friction law's one level
+parameter fitted to Table 1's CoF column (``calibration.calibrate_friction``: the contact exactly as the
+area-only fit left it, only K or tau fitted; seed 002's local rubber law tau_crit = K sigma^(2/3) /
+A^(1/3) with ``rubber_normalize = False``, the normalised K N^(2/3), and tau A). The fitted level sets the
+CoF's magnitude; its fall with load is the model's. The area-fitted finger with the fitted local rubber
+law is written as a ROS parameter YAML (``--seed002-out``, default ``config/seed002_finger.yaml``, tier
+bundle, shape fingerpad). Writes its block of ``docs/fingerpad.md`` (between its markers,
+``write_generated``: the sliding section of ``fingertip-sim fingerpad-study`` and hand-written text
+outside the markers are kept) and its figures.
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ import numpy as np
 
 from fingertip_sim import calibration as cal
 from fingertip_sim.model.config import FingertipConfig
+from fingertip_sim.model.friction import FrictionParams
 from fingertip_sim.model.params import ConfigError, replace_validated
 from fingertip_sim.studies.report import fmt, markdown_table, new_figure, save_figure
 
@@ -105,6 +113,9 @@ def register(sub: Any) -> None:
     p.add_argument("--seed002-also", default="fingerpad_modulus_gradient",
                    help="--predict: a second area-only fit with these freed as well ('' for none)")
     p.add_argument("--rubber-k", type=float, default=1.06, help="--predict: seed 002's K in F = K N^(2/3)")
+    p.add_argument("--seed002-out", default="config/seed002_finger.yaml",
+                   help="--predict: ROS parameter YAML of seed 002's finger (area-fitted contact, friction K fitted "
+                   "to the CoF column; '' for none)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -321,7 +332,7 @@ def _fit_table(fit: Seed002Fit, table: list[dict[str, float]]) -> str:
                      _err(fit.cof_adhesive[i], t["cof"]), f"{fit.stage_depth[i] * 1e3:.2f}",
                      _err(fit.stage_depth[i], t["depth"])])
     return markdown_table(["depth [mm]", "F_n [N]", "area meas. [mm^2]", "area model", "error", "CoF meas.",
-                           "CoF rubber", "error", "CoF adhesive", "error", "model delta at F_n [mm]",
+                           "CoF rubber, no fit", "error", "CoF adhesive, no fit", "error", "model delta at F_n [mm]",
                            "vs depth (not fitted)"], rows)
 
 
@@ -333,6 +344,144 @@ def _verdict(fit: Seed002Fit, table: list[dict[str, float]]) -> str:
             f". CoF adhesive: {_within(errs(fit.cof_adhesive, 'cof'), table)}.")
 
 
+# The friction laws whose one level parameter is fitted to Table 1's CoF column on the area-only fit's contact:
+# (key, friction_law, rubber_normalize, label). (a) is seed 002's law as it writes it and the main result.
+FRICTION_FITS: tuple[tuple[str, str, bool | None, str], ...] = (
+    ("a", "rubber", False, "rubber, local"),
+    ("b", "rubber", True, "rubber, normalised"),
+    ("c", "adhesive", None, "adhesive"),
+)
+_LEVEL_UNIT = {"rubber_k": "N^(1/3)", "adhesive_shear_kinetic": "Pa", "mu_kinetic": ""}
+
+
+def _cof_rows(table: list[dict[str, float]]) -> list[cal.Measurement]:
+    return [cal.Measurement("cof", 0.0, t["force"], t["cof"]) for t in table]
+
+
+def seed002_friction(fit: Seed002Fit, table: list[dict[str, float]], maxiter: int = 200,
+                     progress: Any = None) -> list[cal.FrictionFit]:
+    """Each of FRICTION_FITS with only its level fitted to Table 1's CoF column, on ``fit``'s contact unchanged."""
+    rows = _cof_rows(table)
+    return [cal.calibrate_friction(fit.result.config, rows, law, normalize=normalize, maxiter=maxiter,
+                                   progress=progress) for _, law, normalize, _ in FRICTION_FITS]
+
+
+def press_check(config: FingertipConfig, force: float) -> str:
+    """'' if the node's model of ``config`` admits the stage depth of ``force``, else a sentence saying it does not."""
+    from fingertip_sim.model.fingertip import Fingertip
+
+    limit = Fingertip(config).max_depth
+    need = cal.NormalResponse(config, 0.0).stage_depth(force)
+    if limit >= need:
+        return ""
+    return (f"The node's bundle tier loads this file but limits its stage depth to {limit * 1e3:.3g} mm, below the "
+            f"{need * 1e3:.3g} mm of {force:g} N, so it cannot press this finger to Table 1's forces yet "
+            "(`tiers/bundle.py` `_FingerpadPath.max_stage_depth` when the columns cannot reach its 50 N cap).")
+
+
+def write_seed002_params(fit: Seed002Fit, friction: cal.FrictionFit, path: Path, source: str,
+                         note: str = "") -> Path:
+    """Seed 002's finger as a ROS parameter YAML: the area-only fit's contact with ``friction``'s fitted law."""
+    res = fit.result
+    area_q = next(q for q in res.quality if q.quantity == "area_mm2")
+    cof_q = friction.quality[0]
+    law = friction.law + (f", rubber_normalize {str(friction.normalize).lower()}" if friction.law == "rubber" else "")
+    header = (
+        "Seed 002's finger (its Table 1: index finger at 30 deg to a flat plate), written by "
+        f"`fingertip-sim calibrate --predict --params {source}` (seed 002 study, fingertip_sim/commands/"
+        "calibrate.py).\n"
+        "Contact: fitted on Table 1's four contact areas alone (bounded Nelder-Mead, sum of squared log errors): "
+        + ", ".join(f"{n} = {v:.6g}" for n, v in zip(res.names, res.fitted, strict=True))
+        + f"; fingerpad_inclination 30 deg; every other parameter as in {source} (the S1 fit).\n"
+        f"Friction: only {friction.name} fitted to Table 1's CoF column on that contact (nothing of the contact "
+        f"refitted): friction_law {law}, {friction.name} = {friction.fitted:.6g}"
+        + (" (seed 002's local law tau_crit = K sigma^(2/3) / A^(1/3) per node)"
+           if friction.law == "rubber" and not friction.normalize else "") + ".\n"
+        f"Quality: area R^2 {area_q.r2:.3g}, max rel. error {100 * area_q.max_rel_error:.1f} %; CoF R^2 "
+        f"{cof_q.r2:.3g}, max rel. error {100 * cof_q.max_rel_error:.1f} % (4 rows each).\n"
+        f"Load with: ros2 run fingertip_sim fingertip_node --ros-args --params-file {path}"
+        + (f"\n{note}" if note else "")
+    )
+    always = ("shape", "tier", "node_spacing", *res.names, "fingerpad_inclination", "friction_law", "rubber_normalize",
+              friction.name)
+    return cal.write_ros_yaml(friction.config, path, header, always=always)
+
+
+def _level(fit: cal.FrictionFit, value: float) -> str:
+    unit = _LEVEL_UNIT.get(fit.name, "")
+    return f"{fmt(value, 4)}{' ' + unit if unit else ''}"
+
+
+def _friction_errors(fit: cal.FrictionFit, table: list[dict[str, float]]) -> list[float]:
+    return [m / t["cof"] - 1.0 for m, t in zip(fit.model, table, strict=True)]
+
+
+def _friction_text(main: Seed002Fit, fits: list[cal.FrictionFit], table: list[dict[str, float]],
+                   params_out: Path | None, press: str = "") -> str:
+    rows = _cof_rows(table)
+    local = fits[0]
+    forces = [t["force"] for t in table]
+    jensen = [m / (local.fitted * f ** (-1.0 / 3.0)) for m, f in zip(local.model, forces, strict=True)]
+    spread = 100.0 * (max(jensen) / min(jensen) - 1.0)
+    check = max(abs(cal.level_optimum(f, rows) / f.fitted - 1.0) for f in fits)
+    area_errors = [a / t["area"] - 1.0 for a, t in zip(main.area, table, strict=True)]
+    summary = []
+    for (key, _, _, label), f in zip(FRICTION_FITS, fits, strict=True):
+        errors = _friction_errors(f, table)
+        summary.append([f"({key}) {label}", f"`{f.name}`", _level(f, f.start), f"**{_level(f, f.fitted)}**",
+                        f.evaluations, f"{f.objective_start:.3g} -> {f.objective:.3g}", f"{f.quality[0].r2:.3f}",
+                        f"{100 * f.quality[0].max_rel_error:.1f} %",
+                        "yes" if all(abs(e) <= 0.10 for e in errors) else "**no**"])
+    per_row = []
+    for i, t in enumerate(table):
+        cells: list[object] = [f"{t['force']:g}", f"{t['cof']:g}"]
+        for f in fits:
+            cells += [f"{f.model[i]:.3f}", _err(f.model[i], t["cof"])]
+        per_row.append(cells)
+    headers = ["F_n [N]", "CoF meas."]
+    for key, _, _, label in FRICTION_FITS:
+        headers += [f"({key}) {label}, fitted", "error"]
+    yaml_note = (f" The area-fitted finger with this fitted law is `{params_out}` (tier bundle, shape fingerpad), "
+                 "which the node loads with `--params-file`." + (f" {press}" if press else "")
+                 if params_out is not None else "")
+    verdicts = ". ".join(f"CoF ({key}) {label}: {_within(_friction_errors(f, table), table)}"
+                         for (key, _, _, label), f in zip(FRICTION_FITS, fits, strict=True))
+    return (
+        "\n**K fitted to the CoF column, contact from the area-only fit.** The issue's `calibrate` fits the friction "
+        "K to CoF-vs-force data; here that is the study's last step. The contact is the area-only fit's "
+        "configuration above exactly as it is (no contact parameter refitted: `calibration.calibrate_friction` "
+        "builds the normal response once and changes only the friction law), and only the friction law's one "
+        "level parameter is fitted to Table 1's four CoF values: bounded Nelder-Mead (its range in "
+        "`calibration.BOUNDS`, log scale) on the sum of squared log errors, as the area fit, started from the "
+        "no-fit value. At a fixed contact the friction is proportional to that level, so **the level is the one "
+        "fitted number; the fall of the CoF with the load is the model's**. (The simplex's values agree with the "
+        f"closed-form optimum of such a parameter, `calibration.level_optimum`, to {check:.1e} relative.) Three "
+        "laws:\n\n"
+        "- (a) **rubber, local**: seed 002's law as it writes it, tau_crit = K sigma^(2/3) / A^(1/3) per node, "
+        "sigma the node's pressure and A the total contact area (`rubber_normalize = False`). Its total over the "
+        "contact is K N^(2/3) times a factor <= 1 that the model's pressure distribution sets (Jensen's "
+        "inequality; 1 for a uniform pressure): "
+        + ", ".join(f"{j:.4f}" for j in jensen)
+        + f" at the four loads (a change of {spread:.1f} % across the rows), so this CoF is K N^(-1/3) times a "
+        "factor that comes from the contact model, not from the fit"
+        + (": the model's pressure distribution keeps nearly its shape over these loads, so (a) and (b) fit "
+           "nearly equally well" if spread < 2.0 else "")
+        + ". This is the main result." + yaml_note + "\n"
+        "- (b) **rubber, normalised**: the per-node limits scaled to add up to exactly K N^(2/3) whatever the "
+        "contact (`rubber_normalize = True`), so its CoF is K N^(-1/3) and its agreement is only the quality of "
+        "a one-parameter power law through these four points: the contact model plays no part in it. (Seed "
+        f"002's own K = {fits[1].start:g} is its fit of F = K N^(2/3); the log fit to the CoF column gives "
+        f"{fits[1].fitted:.4g}.)\n"
+        "- (c) **adhesive**: tau A / F_n with A the model's contact area (tau_k fitted, tau_s scaled with it), "
+        "the law the sliding section below uses.\n\n"
+        + markdown_table(["law", "fitted parameter", "no fit", "fitted", "evaluations", "objective", "R^2",
+                          "max rel. error", "within 10 % at all four loads"], summary)
+        + "\n" + markdown_table(headers, per_row)
+        + "\n**Against the 10 % target, K fitted to the CoF column.** Area (the area-only fit, unchanged by the "
+        f"friction fit): {_within(area_errors, table)}. {verdicts}.\n"
+    )
+
+
 def _bounds_text(fit: Seed002Fit) -> str:
     if not fit.bounds_hit:
         return "no fitted parameter is at a bound of its range"
@@ -340,8 +489,13 @@ def _bounds_text(fit: Seed002Fit) -> str:
 
 
 def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubber_k: float, docs: Path,
-                  quiet: bool, also: list[str] | None = None, maxiter: int = 400) -> tuple[str, Path]:
-    """Calibrate on seed 002's area alone (``fit``, then ``fit`` + ``also`` as a sensitivity); CoF predicted."""
+                  quiet: bool, also: list[str] | None = None, maxiter: int = 400, params_out: Path | None = None,
+                  params_source: str = "config/human_index.yaml") -> tuple[str, Path, str]:
+    """Calibrate on seed 002's area alone (``fit``, then ``fit`` + ``also`` as a sensitivity); CoF predicted with
+    no friction fitted, then with only the friction level fitted to the CoF column on each contact
+    (``seed002_friction``); the main contact with the fitted local rubber law to ``params_out`` (the header names
+    ``params_source``, the parameter file the study started from). Returns the section's text, its figure and
+    one sentence on the fitted CoF for the document's honest limits."""
     table = cal.seed002_rows(reference / "seed002_table1.csv")
     base = replace_validated(params, fingerpad_inclination=math.radians(30.0), friction_law="rubber",
                              rubber_k=rubber_k)
@@ -351,6 +505,11 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
     alt = seed002_fit(main.result.config, table, [[*fit, *extra]], maxiter, update) if extra else None
     if bar is not None:
         bar.close()
+    fits = seed002_friction(main, table)
+    alt_fits = seed002_friction(alt, table) if alt is not None else []
+    press = press_check(fits[0].config, max(t["force"] for t in table)) if params_out is not None else ""
+    if params_out is not None:
+        write_seed002_params(main, fits[0], params_out, params_source, press)
     forces = np.array([t["force"] for t in table])
     grid = np.geomspace(0.08, 0.6, 40)
     r = cal.NormalResponse(main.result.config, 0.0)
@@ -368,12 +527,21 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
     ax1.plot(forces, [t["area"] * 1e6 for t in table], "o", label="seed 002 Table 1")
     ax1.plot(forces, SEED002_FE_AREAS_MM2, "x", label="seed 002's FE model (at its depths)")
     ax1.set(xlabel="normal force [N]", ylabel="contact area [mm^2]", title="seed 002: area vs force")
-    ax2.plot(grid, [r.cof(float(f)) for f in grid], label=f"model (rubber, K = {rubber_k:g})")
-    ax2.plot(grid, [r_adh.cof(float(f)) for f in grid], "--", label=f"model (adhesive, tau = {main.tau:.4g} Pa)")
+    ax2.plot(grid, [r.cof(float(f)) for f in grid], color="0.6", lw=1.0,
+             label=f"no fit: rubber, K = {rubber_k:g} (seed 002)")
+    ax2.plot(grid, [r_adh.cof(float(f)) for f in grid], "--", color="0.6", lw=1.0,
+             label=f"no fit: adhesive, tau = {main.tau:.4g} Pa")
+    styles = {"a": ("-", "C0"), "b": ("--", "C2"), "c": ("-.", "C3")}
+    for (key, _, _, label), ff in zip(FRICTION_FITS, fits, strict=True):
+        friction = FrictionParams.from_config(ff.config)
+        style, color = styles[key]
+        ax2.plot(grid, [r.cof(float(f), friction) for f in grid], style, color=color,
+                 label=f"({key}) {label}, {'K' if ff.name == 'rubber_k' else 'tau'} fitted = {_level(ff, ff.fitted)}")
     ax2.plot(forces, [t["cof"] for t in table], "o", label="seed 002 Table 1")
-    ax2.set(xlabel="normal force [N]", ylabel="coefficient of friction", title="seed 002: CoF vs force")
+    ax2.set(xlabel="normal force [N]", ylabel="coefficient of friction",
+            title="seed 002: CoF vs force (fitted: the friction level only)")
     ax1.legend(fontsize=8)
-    ax2.legend(fontsize=8)
+    ax2.legend(fontsize=7)
     path = save_figure(fig, docs / "figures" / "fingerpad_seed002.png")
 
     res = main.result
@@ -410,7 +578,7 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
         + f"\nBounds (within 1 % of a range's end): {_bounds_text(main)}. Palmar tissue over the core at "
         f"theta = 0: {palmar:.2f} mm. {len(table)} areas do not determine {len(res.names)} parameters: the fitted "
         "values are one finger that matches the areas, not a measurement of seed 002's finger.\n\n"
-        "CoF: rubber friction, K = "
+        "CoF with no friction parameter fitted (the parameter-free prediction): rubber friction, K = "
         f"{rubber_k:g} (seed 002's fit), summed over the contact's per-node limits (rubber_normalize = "
         f"{c.rubber_normalize}: exactly K N^(2/3), whatever the contact); CoF adhesive: the `adhesive` law on the "
         f"same contact, tau A / F_n with tau = {main.tau:.4g} Pa (seed 002's K over its C in A = C N^(2/3)), the "
@@ -421,7 +589,8 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
         + ", ".join(_err(rubber_k * t["force"] ** (-1.0 / 3.0), t["cof"]) for t in table)
         + " off the same CoF, so the rubber column's misses are that law's, not the contact's.\n\n"
         + _fit_table(main, table)
-        + f"\n**Against the 10 % target.** {_verdict(main, table)}\n\n"
+        + f"\n**Against the 10 % target, no friction parameter fitted** (the parameter-free prediction). "
+        f"{_verdict(main, table)}\n\n"
         "Why the last row is the hardest: between consecutive rows the measured area grows as F_n^"
         + " / F_n^".join(f"{m:.2f}" for m in local)
         + " (d ln A / d ln F_n), the last step nearly in proportion to the load, which a smooth contact whose area "
@@ -446,6 +615,7 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
              "on other grids, not refitted): " + "; ".join(grid_rows) + f". The largest area error on the three "
              f"grids is {100 * e_max:.2f} % (at {f_max:g} N, {h_max * 1e3:g} mm): the margin to 10 % is "
              f"{100 * margin:.2f} %, {verdict}.\n")
+    text += _friction_text(main, fits, table, params_out, press)
     if alt is not None:
         fitted_alt = ", ".join(f"{n} = {_value(n, v)}" for n, v in zip(alt.result.names, alt.result.fitted,
                                                                           strict=True))
@@ -454,9 +624,30 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
             f"the S1 fit, started from the fit above; {alt.result.evaluations} evaluations, objective -> "
             f"{alt.result.objective:.3g}): {fitted_alt}; {_bounds_text(alt)}.\n\n"
             + _fit_table(alt, table)
-            + f"\n{_verdict(alt, table)}\n"
+            + f"\nNo friction parameter fitted: {_verdict(alt, table)}\n\n"
+            "K fitted to the CoF column on this contact (only the friction level, as above): "
+            + "; ".join(f"({key}) {label} {_level(ff, ff.fitted)}: "
+                        + ", ".join(_err(m, t["cof"]) for m, t in zip(ff.model, table, strict=True))
+                        + f" ({_within(_friction_errors(ff, table), table)})"
+                        for (key, _, _, label), ff in zip(FRICTION_FITS, alt_fits, strict=True))
+            + ".\n"
         )
-    return text, path
+    return text, path, _friction_summary(fits, table)
+
+
+def _friction_summary(fits: list[cal.FrictionFit], table: list[dict[str, float]]) -> str:
+    """One sentence on the CoF with only the friction level fitted (for MODEL_NOTES)."""
+    local, norm, adh = fits
+    return (
+        "With K fitted to the CoF column (one friction parameter; the contact kept exactly from the area-only fit), "
+        f"seed 002's local rubber law (`rubber_normalize = False`) gives K = {local.fitted:.4g} and CoF errors "
+        + ", ".join(_err(m, t["cof"]) for m, t in zip(local.model, table, strict=True))
+        + ", " + _within(_friction_errors(local, table), table)
+        + ": the level is fitted, the fall with load is the model's (its pressure distribution). The normalised "
+        f"K N^(2/3) with K fitted ({norm.fitted:.4g}) is " + _within(_friction_errors(norm, table), table)
+        + ", but that is only the quality of a one-parameter power law; the adhesive tau A with tau fitted "
+        f"({adh.fitted:.4g} Pa) is " + _within(_friction_errors(adh, table), table) + "."
+    )
 
 
 def run_predict(args: argparse.Namespace) -> int:
@@ -475,8 +666,10 @@ def run_predict(args: argparse.Namespace) -> int:
                      *([f"{m['k_F']:g}", f"{m['m_F']:g}", f"{m['k_A']:g}", f"{m['m_A']:g}"] if m else ["—"] * 4)])
     table = markdown_table(["rotation [deg]", "", "k_F model", "m_F model", "k_A model", "m_A model", "k_F meas.",
                             "m_F meas.", "k_A meas.", "m_A meas."], rows)
-    s002, fig002 = seed002_study(params, args.reference, [n for n in args.seed002_fit.split(",") if n],
-                                 args.rubber_k, docs, args.quiet, [n for n in args.seed002_also.split(",") if n])
+    s002, fig002, s002_cof = seed002_study(params, args.reference, [n for n in args.seed002_fit.split(",") if n],
+                                 args.rubber_k, docs, args.quiet, [n for n in args.seed002_also.split(",") if n],
+                                 params_out=Path(args.seed002_out) if args.seed002_out else None,
+                                 params_source=str(args.params))
     quality_path = args.params.with_suffix(".quality.md")
     quality = quality_path.read_text().split("\n", 2)[2] if quality_path.exists() else "(no quality report)\n"
     fitted = cal.model_parameters(params, ("shape",))
@@ -500,7 +693,7 @@ def run_predict(args: argparse.Namespace) -> int:
         "![area vs force](figures/fingerpad_area_force.png)\n",
         "\n## Seed 002, Table 1 (30 deg inclination)\n\n", s002,
         "\n![seed 002](figures/fingerpad_seed002.png)\n",
-        MODEL_NOTES,
+        MODEL_NOTES.replace("{seed002_cof}", s002_cof),
     ]
     # only this command's block: the sliding section (fingerpad-study) and hand-written text stay as they are
     out = write_generated(docs / "fingerpad.md", BEGIN, END, "".join(text), first=True)
@@ -533,11 +726,14 @@ MODEL_NOTES = """
   faster than measured (0.33 at 45 deg against 0.27) and m_F at 0 deg is 3.2 against 2.73; the fitted
   modulus gradient is large (kappa ~ 5) and the base modulus very low (a few kPa at zero strain, the
   densification doing the rest), so these are effective parameters of an independent-column model, not
-  tissue moduli. Seed 002's CoF: with F = K N^(2/3) and K = 1.06 the CoF at 0.12 N is 2.15 against the
-  measured 2.46 (-12.6 %) whatever the contact model, because seed 002's own fit misses that point by
-  that much; the per-node rubber law with `rubber_normalize` reproduces K N^(2/3) exactly. The adhesive
-  law (tau A) gives a CoF that falls with the rotation angle, which the rubber law cannot (sliding
-  section below), at the price of the seed 002 misses above.
+  tissue moduli. Seed 002's CoF with no friction parameter fitted: with F = K N^(2/3) and seed 002's
+  K = 1.06 the CoF at 0.12 N is 2.15 against the measured 2.46 (-12.6 %) whatever the contact model,
+  because seed 002's own fit misses that point by that much (the per-node rubber law with
+  `rubber_normalize` reproduces K N^(2/3) exactly), and the adhesive tau = K / C misses the heavier rows
+  even with the measured areas: seed 002's K and C come from fits that its Table 1 rows do not satisfy
+  exactly, so no parameter-free prediction meets 10 % on all four rows. {seed002_cof} The adhesive law
+  (tau A) gives a CoF that falls with the rotation angle, which the rubber law cannot (sliding section
+  below), at the price of its seed 002 misses.
 - **In the solvers.** The `bundle` tier is the calibrated finger: the tissue law per node (f = k_n c /
   (1 - c/l0)^q with its stored energy), the bulk compliance in series (stage depth -> pad depth by
   `tissue.local_depth`, as in the calibration's forward model; the facade's depth limit is the stage
