@@ -3,7 +3,6 @@
 # Friction: only rubber_k fitted to Table 1's CoF column on that contact (nothing of the contact refitted): friction_law rubber, rubber_normalize false, rubber_k = 1.18701 (seed 002's local law tau_crit = K sigma^(2/3) / A^(1/3) per node).
 # Quality: area R^2 0.934, max rel. error 9.1 %; CoF R^2 0.964, max rel. error 5.4 % (4 rows each).
 # Load with: ros2 run fingertip_sim fingertip_node --ros-args --params-file config/seed002_finger.yaml
-# The node's bundle tier loads this file but limits its stage depth to 0 mm, below the 1.42 mm of 0.454 N, so it cannot press this finger to Table 1's forces yet (`tiers/bundle.py` `_FingerpadPath.max_stage_depth` when the columns cannot reach its 50 N cap).
 fingertip_node:
   ros__parameters:
     model:

@@ -391,11 +391,8 @@ def test_committed_seed002_finger_loads_in_the_node() -> None:
     assert _ros_round_trip(CONFIG_SEED002) == config
 
 
-@pytest.mark.xfail(strict=True, reason="model/tiers/bundle.py _FingerpadPath.max_stage_depth returns 0 m when the "
-                   "columns cannot reach MAX_PAD_FORCE even fully compressed (seed 002's near-linear tissue, "
-                   "tissue_exponent at its lower bound), so the node's stage cannot press this finger; reported, "
-                   "not fixed here (model/ is not this test's module)")
 def test_committed_seed002_finger_can_press_to_table1_forces() -> None:
+    """Its near-linear tissue never carries the 50 N cap even fully compressed: the stage depth limit was 0 m."""
     from fingertip_sim.model.fingertip import Fingertip
 
     config = cal.read_ros_yaml(CONFIG_SEED002)

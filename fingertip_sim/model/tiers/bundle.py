@@ -557,6 +557,8 @@ class _FingerpadPath:
                 mid = 0.5 * (lo + hi)
                 over = total_force(mid, b[R_GAP], b[R_KN], b[R_L0], self.q) > MAX_PAD_FORCE
                 lo, hi = (lo, mid) if over else (mid, hi)
+        else:  # a soft pad that never carries the cap, even fully compressed (seed 002's near-linear fit)
+            lo = hi
         f = total_force(lo, b[R_GAP], b[R_KN], b[R_L0], self.q)
         return float(lo + BULK_REFERENCE * (f / self.k_bulk) ** (1.0 / self.m_bulk))
 
