@@ -3,8 +3,10 @@
 Seed 000 (Eq. 5-6) couples the contacting free ends by a 2-D finite-element membrane,
 ``F_ve = -(lam_e J_lam + mu_e J_mu) u - (lam_v J_lam + mu_v J_mu) v``. This module owns
 
-- the mesh: one scipy Delaunay triangulation of *all* cantilever free ends (their undeformed xy on the
-  base), made once per bundle, and *masked* to the contact set: a triangle takes part while its three
+- the mesh: one triangulation of *all* cantilever free ends (their undeformed xy on the base), made once
+  per bundle: the bundle's square lattice cut along alternating diagonals (``lattice_triangles``, the surface
+  tier's: isotropic node by node) or scipy's Delaunay (the seed tier's, and any points off a lattice); *masked*
+  to the contact set: a triangle takes part while its three
   nodes touch the plate. Masking rather than re-meshing keeps the topology of a node's neighbourhood
   fixed while the contact grows (a square grid is cocircular everywhere, so a fresh Delaunay of each
   contact set could flip diagonals from one set to the next and change the stiffness for no physical
@@ -70,6 +72,45 @@ def triangulate(points: FloatArray) -> IntArray:
     cw = cross < 0
     tri[cw] = tri[cw][:, [0, 2, 1]]
     return tri
+
+
+def lattice_triangles(lattice: IntArray) -> IntArray:
+    """Triangles (m, 3), counter-clockwise, of points on a square lattice (``lattice``: their integer (i, j)),
+    each full cell split along the diagonal through its corner of even i + j (a "union jack" pattern).
+
+    A square grid is cocircular everywhere, so Delaunay may cut every cell the same way: then every interior
+    node's star has only a half-turn symmetry and the membrane is stiffer along one diagonal than the other
+    (a slide along +x and along +y differ). Alternating the diagonals gives every interior node a star of four-fold
+    symmetry (eight 45-degree corners at even nodes, four right angles at odd ones): the stiffness is
+    isotropic node by node, so is each diagonal block of the system (which lets a sliding node's update be solved
+    in closed form). A cell with three of its corners gets the one triangle they make; nothing spans more than
+    one cell.
+    """
+    ij = np.asarray(lattice, dtype=np.int64)
+    if ij.ndim != 2 or ij.shape[1] != 2:
+        raise ValueError(f"lattice must have shape (n, 2), got {ij.shape}")
+    base = ij.min(axis=0)
+    ij = ij - base
+    width = int(ij[:, 0].max()) + 2
+    index = np.full((width, int(ij[:, 1].max()) + 2), -1, dtype=np.int64)
+    if np.unique(ij[:, 0] * width + ij[:, 1]).size != ij.shape[0]:
+        raise ValueError("lattice: two points share a lattice index")
+    index[ij[:, 0], ij[:, 1]] = np.arange(ij.shape[0])
+    gi, gj = np.meshgrid(np.arange(index.shape[0] - 1), np.arange(index.shape[1] - 1), indexing="ij")
+    i, j = gi.ravel(), gj.ravel()
+    a, b, c, d = index[i, j], index[i + 1, j], index[i + 1, j + 1], index[i, j + 1]  # the cell, anticlockwise
+    even = (i + j + int(base.sum())) % 2 == 0  # the parity of the points' own indices: (0, 0) is even
+    full = (a >= 0) & (b >= 0) & (c >= 0) & (d >= 0)
+    tris = [
+        np.stack([a, b, c], 1)[full & even], np.stack([a, c, d], 1)[full & even],  # diagonal a-c
+        np.stack([a, b, d], 1)[full & ~even], np.stack([b, c, d], 1)[full & ~even],  # diagonal b-d
+    ]
+    missing = (a < 0).astype(int) + (b < 0) + (c < 0) + (d < 0)
+    three = missing == 1
+    for corner, rest in ((a, (b, c, d)), (b, (c, d, a)), (c, (d, a, b)), (d, (a, b, c))):
+        sel = three & (corner < 0)
+        tris.append(np.stack([r[sel] for r in rest], 1))
+    return np.concatenate(tris).astype(np.int64)
 
 
 def triangle_gradients(points: FloatArray, tri: IntArray) -> tuple[FloatArray, FloatArray]:
@@ -177,13 +218,17 @@ class ContactMesh:
 
 
 class SurfaceMesh:
-    """Delaunay (or linkage) mesh of every free end of a bundle, masked to contact sets on demand.
+    """Triangle (or linkage) mesh of every free end of a bundle, masked to contact sets on demand.
 
     ``points`` are the free ends' undeformed xy (the cantilever roots on the base). A bundle whose
-    points all lie on one line is meshed with linkage elements of ``width`` (the cylinder length L).
+    points all lie on one line is meshed with linkage elements of ``width`` (the cylinder length L). With
+    ``lattice`` (the points' integer grid indices) the triangles alternate their diagonals
+    (``lattice_triangles``), else they are Delaunay's.
     """
 
-    def __init__(self, points: FloatArray, thickness: float, width: float | None = None) -> None:
+    def __init__(
+        self, points: FloatArray, thickness: float, width: float | None = None, lattice: IntArray | None = None
+    ) -> None:
         pts = np.ascontiguousarray(points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise ValueError(f"points must have shape (n, 2), got {pts.shape}")
@@ -205,7 +250,7 @@ class SurfaceMesh:
             self.elements = np.stack([order[:-1], order[1:]], axis=1).astype(np.int64)
             self._j_lam, self._j_mu = linkage_element_matrices(pts, self.elements, self.thickness, float(width))
         else:
-            self.elements = triangulate(pts)
+            self.elements = lattice_triangles(lattice) if lattice is not None else triangulate(pts)
             self._j_lam, self._j_mu = triangle_element_matrices(pts, self.elements, self.thickness)
 
     @property

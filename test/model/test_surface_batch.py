@@ -226,7 +226,7 @@ def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
     sf._sweep(
         solver._ncol, solver._ofd[0], solver._dg[0], solver._eig, solver._b[: 2 * n], v, w[sf.W_LIMIT, :n],
         w[sf.W_FK, :n], w[sf.W_VISC, :n], w[sf.W_KC, :n], st[sf.S_E0, :n], dt, False, st[sf.S_FRIC, :n],
-        solver._stuck[:n],
+        solver._stuck[:n], np.zeros((n, 2)),
     )  # fmt: skip
     rho = np.zeros((n, 2))
     sf._residual(solver._ncol, solver._ofd[0], v, v_pre, rho)
@@ -234,3 +234,23 @@ def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
     scale = float(np.abs(solver._b[: 2 * n]).max())
     np.testing.assert_allclose(rho, full, rtol=0.0, atol=1e-9 * scale)
     assert float(np.abs(rho).max()) > 1e-6 * scale  # the sweep did leave a residual to find
+
+
+def test_k_u_carried_from_step_to_step_is_the_product_in_full() -> None:
+    """``_finish`` carries K u = K (p - r) from step to step with its off-diagonal part read off the solve's A_off v
+    (C = beta K): after sliding into gross slip it equals the product with K assembled from the blocks."""
+    solver, n = slid(2e-3)
+    ncol, ko, kd = solver._ncol, solver._ofd[1], solver._dg[1]
+    st = solver._state
+    u = st[sf.S_P, :n] - st[sf.S_ROOT, :n]
+    kt = solver._nodes[sf.N_KT, :n]
+    full = np.empty((n, 2))
+    for i in range(n):
+        k = kd[i].reshape(2, 2) + kt[i] * np.eye(2)
+        acc = k @ u[i]
+        for j in range(sf._WIDTH):
+            acc = acc + ko[i, j].reshape(2, 2) @ u[int(ncol[i, j])]
+        full[i] = acc
+    assert float(np.abs(st[sf.S_V, :n]).max()) > 0.0  # sliding: the carried product has been updated
+    scale = float(np.abs(full).max())
+    np.testing.assert_allclose(solver._ku[: 2 * n].reshape(n, 2), full, rtol=0.0, atol=1e-9 * scale)

@@ -8,6 +8,7 @@ import pytest
 from fingertip_sim.model.surface import (
     SurfaceMesh,
     consistent_mass,
+    lattice_triangles,
     lumped_mass,
     plane_stress_lame,
     triangle_gradients,
@@ -139,3 +140,44 @@ def test_bad_input_is_rejected() -> None:
         SurfaceMesh(np.array([[0.0, 0.0], [1.0, np.nan], [0.0, 1.0]]), thickness=H)
     with pytest.raises(ValueError, match="poisson_ratio"):
         plane_stress_lame(1e5, 1.0)
+
+
+def _diagonal_blocks(mesh: SurfaceMesh) -> np.ndarray:
+    k = (LAM * mesh.contact_mesh(np.arange(mesh.points.shape[0])).j_lambda
+         + MU * mesh.contact_mesh(np.arange(mesh.points.shape[0])).j_mu).toarray()  # fmt: skip
+    n = mesh.points.shape[0]
+    return np.array([k[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] for i in range(n)])
+
+
+def test_alternating_diagonals_make_every_interior_block_isotropic() -> None:
+    """On the lattice mesh every node away from the rim has a diagonal stiffness block c I (its star has four-fold
+    symmetry); Delaunay's one-way diagonals do not (the case this mesh was made for)."""
+    pts = grid_disc()
+    ij = np.rint(pts / 0.5e-3).astype(np.int64)
+    interior = np.hypot(pts[:, 0], pts[:, 1]) < 4e-3 - 1.1e-3
+    alt = _diagonal_blocks(SurfaceMesh(pts, thickness=H, lattice=ij))[interior]
+    scale = np.abs(alt).max()
+    assert np.abs(alt[:, 0, 1]).max() <= 1e-12 * scale
+    assert np.abs(alt[:, 0, 0] - alt[:, 1, 1]).max() <= 1e-12 * scale
+    one_way = _diagonal_blocks(SurfaceMesh(pts, thickness=H))[interior]
+    assert np.abs(one_way[:, 0, 1]).max() > 1e-3 * scale
+
+
+def test_lattice_triangles_tile_the_cells_counter_clockwise() -> None:
+    pts = grid_disc()
+    ij = np.rint(pts / 0.5e-3).astype(np.int64)
+    tri = lattice_triangles(ij)
+    _, area = triangle_gradients(pts, tri)
+    p = pts[tri]
+    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    assert np.all(cross > 0)
+    np.testing.assert_allclose(area, 0.5 * 0.5e-3**2)  # half cells only: nothing spans two cells
+    edges = {tuple(sorted(e)) for t in tri.tolist() for e in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0]))}
+    inner = np.hypot(pts[:, 0], pts[:, 1]) < 4e-3 - 1.1e-3
+    diagonal = [e for e in edges if np.all(np.abs(ij[e[0]] - ij[e[1]]) == 1) and inner[e[0]] and inner[e[1]]]
+    assert diagonal and all(int(ij[e[0]].sum()) % 2 == 0 for e in diagonal)  # inside, diagonals join even nodes
+    degree = np.bincount(np.array(sorted(edges)).ravel(), minlength=pts.shape[0])
+    assert degree.max() == 8
+    with pytest.raises(ValueError, match="share a lattice index"):
+        lattice_triangles(np.zeros((3, 2), dtype=np.int64))

@@ -386,3 +386,18 @@ def test_a_viscosity_dominated_membrane_converges_without_the_sweep_cap() -> Non
     stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.02, speed=V, slide_distance=1.5e-3))
     ft.run(stages, 1e-3)
     assert solver.capped_steps == 0
+
+
+def test_sliding_along_x_and_along_y_give_the_same_contact() -> None:
+    """The hemisphere is symmetric under a quarter turn and so is the alternating-diagonal mesh: a slide along +y is
+    the slide along +x turned (measured 4e-16 of the force). With Delaunay's one-way diagonals the membrane was
+    stiffer along one diagonal: 5.6e-4 of the force and 0.017 of the stick ratio apart."""
+    stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.01, speed=V, slide_distance=1.5e-3))
+    turned = stages.copy()
+    turned[:, [1, 2, 3, 4]] = stages[:, [2, 1, 4, 3]]
+    along_x = make(node_spacing=0.5e-3).run(stages, 1e-3)
+    along_y = make(node_spacing=0.5e-3).run(turned, 1e-3)
+    scale = float(np.abs(along_x.force[:, 0]).max())
+    np.testing.assert_allclose(along_y.force[:, 1], along_x.force[:, 0], rtol=0.0, atol=1e-9 * scale)
+    np.testing.assert_allclose(along_y.force[:, 0], along_x.force[:, 1], rtol=0.0, atol=1e-9 * scale)
+    np.testing.assert_array_equal(along_y.stick_ratio, along_x.stick_ratio)

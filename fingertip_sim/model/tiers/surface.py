@@ -86,10 +86,10 @@ _WIDTH = 8  # neighbours per row of the membrane's block pattern (a lattice's De
 N_X, N_Y, N_GAP, N_AREA, N_KN, N_KT, N_MASS = range(7)
 W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_GX, W_GY, W_SPEED, W_TANGENT, W_ROWS = range(11)
 # rows of the (S_ROWS, N, 2) state
-S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_DROOT, S_ROWS = range(10)
+S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_DROOT, S_OFFV, S_RHO, S_ROWS = range(12)
 # The kernel's scalars (``_advance``): settings, state carried between calls, and its sweep counts.
 C_DT, C_TOL, C_MAX_SWEEPS, C_RUBBER, C_DAMPED, C_ORIGIN_Z, C_THETA, C_FRESH, C_NSTATE = range(9)
-C_ITER, C_SWEEPS, C_CAPPED, C_ROWS = 9, 10, 11, 12
+C_ITER, C_SWEEPS, C_CAPPED, C_KSCALE, C_ROWS = 9, 10, 11, 12, 13
 O_POS, O_FN, O_FRICTION, O_DISP = 0, 3, 4, 6
 T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC = 0, 3, 6, 7, 8, 9, 12
 # A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
@@ -152,9 +152,12 @@ class ContactMatrices:
 class ContactSurface:
     """What the surface and seed tiers share: the membrane, the contact set bookkeeping and the outputs."""
 
-    def __init__(self, config: FingertipConfig, bundle: Bundle) -> None:
+    def __init__(self, config: FingertipConfig, bundle: Bundle, *, alternating: bool = False) -> None:
+        """``alternating``: mesh the bundle's lattice with alternating diagonals (``surface.lattice_triangles``),
+        else by Delaunay."""
         config.validated()
         self.config = config
+        self.alternating = alternating
         self.bundle = bundle
         self.friction = FrictionParams.from_config(config)
         self.fparams = self.friction.as_array()
@@ -174,7 +177,8 @@ class ContactSurface:
         # Built on first contact: nothing at all is computed while the fingertip is off the plate.
         if self._mesh is None:
             b = self.bundle
-            self._mesh = SurfaceMesh(np.c_[b.x, b.y], self.config.surface_thickness, width=b.shape.strip_length)
+            lattice = b.lattice_index() if self.alternating else None
+            self._mesh = SurfaceMesh(np.c_[b.x, b.y], self.config.surface_thickness, b.shape.strip_length, lattice)
         return self._mesh
 
     def matrices(self, n: int) -> ContactMatrices:
@@ -337,6 +341,15 @@ class PrefixMembrane:
             self.count = e
 
 
+def _off_diagonal_scale(lame: tuple[float, float, float, float], dt: float) -> float:
+    """1 / (dt beta + dt^2) when the membrane's C = beta K (``_finish`` then reads K_off v off the solve's A_off v),
+    else 0. The viscous Lame pair is the elastic one times beta = mu_v / mu_e (``ContactSurface``)."""
+    lam_e, mu_e, lam_v, mu_v = lame
+    if not mu_e > 0.0 or not math.isclose(lam_v * mu_e, lam_e * mu_v, rel_tol=1e-12, abs_tol=0.0):
+        return 0.0
+    return 1.0 / (dt * (mu_v / mu_e) + dt * dt)
+
+
 @njit(cache=True, nogil=True)
 def _add_elements(
     e0: int,
@@ -456,7 +469,9 @@ class SurfaceSolver:
     """Implicit (backward Euler) surface model with a per-node friction complementarity solve."""
 
     def __init__(self, config: FingertipConfig, bundle: Bundle) -> None:
-        self.surface = ContactSurface(config, bundle)
+        # Alternating diagonals: every interior node's block of A is isotropic, so a sliding node's update is
+        # closed-form (no Newton), and the membrane is as stiff along x as along y (bench scene 289 -> 228 us/step).
+        self.surface = ContactSurface(config, bundle, alternating=True)
         self.rubber = self.surface.friction.law == RUBBER
         self._system: collections.OrderedDict[tuple[int, float], System] = collections.OrderedDict()
         self._factors: collections.OrderedDict[tuple[int, float, bytes], object] = collections.OrderedDict()
@@ -474,7 +489,8 @@ class SurfaceSolver:
             np.stack([b.x[o], b.y[o], b.gap[o], b.area[o], b.k_normal[o], b.k_tangential[o], self.surface.node_mass[o]])
         )
         lame = self.surface.lame
-        self._state = np.zeros((S_ROWS, size, 2))  # p, v, v_old, anchor, root_prev, root, e0, friction, root step
+        # p, v, v_old, anchor, root_prev, root, e0, friction, root step, the last sweep's A_off v and residual
+        self._state = np.zeros((S_ROWS, size, 2))
         self._stuck = np.ones(size, dtype=np.bool_)
         self._work = np.zeros((W_ROWS, size))
         self._b = np.zeros(2 * size)
@@ -660,6 +676,7 @@ class SurfaceSolver:
             self._cfree[:] = False
             self._sys_key = (n, dt)
             self._ctl[C_DT] = dt
+            self._ctl[C_KSCALE] = _off_diagonal_scale(s.lame, dt)
             # every buffer the kernel takes, gathered once per system (they are only replaced above)
             self._kargs = (
                 self._ctl, self._nodes, s.fparams, self._ncol, self._ofd, self._dg, self._eig,
@@ -1229,10 +1246,12 @@ def _sweep(
     rubber: bool,
     friction: FloatArray,
     stuck: BoolArray,
+    offv: FloatArray,
 ) -> float:
     """One forward sweep of exact 2x2 block updates over the first n = len(v) nodes; returns
     sum_i |A_ii dv_i| (impulse units). ``oa``: A's off-diagonal blocks in the fixed-width rows of ``ncol``;
-    ``diag``: its diagonal blocks (xx, xy, yx, yy)."""
+    ``diag``: its diagonal blocks (xx, xy, yx, yy). ``offv`` gets each node's sum_j A_ij v_j as its update saw
+    it (with the residual ``_residual`` then leaves, the off-diagonal product at the sweep's end)."""
     n = v.shape[0]
     change = 0.0
     moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
@@ -1240,15 +1259,19 @@ def _sweep(
         if v[i, 0] != 0.0 or v[i, 1] != 0.0:
             moving += 1
     for i in range(n):
-        tx = b[2 * i]
-        ty = b[2 * i + 1]
+        sx = 0.0
+        sy = 0.0
         if moving > 0:
             for j in range(_WIDTH):
                 c = ncol[i, j]
                 ux = v[c, 0]
                 uy = v[c, 1]
-                tx -= oa[i, j, 0] * ux + oa[i, j, 1] * uy
-                ty -= oa[i, j, 2] * ux + oa[i, j, 3] * uy
+                sx += oa[i, j, 0] * ux + oa[i, j, 1] * uy
+                sy += oa[i, j, 2] * ux + oa[i, j, 3] * uy
+        offv[i, 0] = sx
+        offv[i, 1] = sy
+        tx = b[2 * i] - sx
+        ty = b[2 * i + 1] - sy
         dxx = diag[i, 0]
         dxy = diag[i, 1]
         dyy = diag[i, 3]
@@ -1637,8 +1660,11 @@ def gauss_seidel(
     cfree: BoolArray,
     root_step: FloatArray,
     allowance: float,
+    offv: FloatArray,
+    rho: FloatArray,
 ) -> int:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped).
+    Unless capped, v is the last sweep's result and ``offv`` + ``rho`` is A_off v (``_sweep``, ``_residual``).
 
     Minimises the step's convex potential 1/2 v^T A v - b^T v + sum_i phi_i(v_i): phi_i = dt (w_i |v_i|
     + c_i / 2 |v_i|^2) for Coulomb (w_i = ``limit``: static for a node that stuck last step until it breaks
@@ -1654,8 +1680,12 @@ def gauss_seidel(
     the coarse correction (``_coarse_correct``) of the smooth modes it leaves behind. Sweep and correction
     are a fixed-point map v -> G(v); Anderson mixing over the last m = len(hist_f) - 1 residuals G(v) - v
     (type II, regularised normal equations) extrapolates the slow, smooth modes that the membrane's
-    coupling leaves to a plain sweep, and is dropped whenever
-    the sweep's change grows (then the next sweep starts from the plain G(v)).
+    coupling leaves to a plain sweep. When a sweep from an extrapolated point moves the nodes by more than 4x the
+    smallest change so far, the extrapolation went astray: its history is dropped and the solve goes back to the
+    last iterate that was not extrapolated, G of the point before (without going back, a step of the bench
+    hemisphere at dt = 1e-2 on the alternating-diagonal mesh wandered to the 2000-sweep cap with Anderson restarting
+    every few sweeps; keeping only extrapolations that lower the step's potential instead left a viscosity-dominated
+    membrane at the cap).
     """
     m = hist_f.shape[0] - 1
     n = v.shape[0]
@@ -1671,7 +1701,6 @@ def gauss_seidel(
             na += 1
     x = np.zeros(2 * n)
     v_pre = np.empty((n, 2))  # the iterate before the current sweep
-    rho = np.empty((n, 2))  # the residual it leaves (``_residual``)
     gram = np.zeros((m, m))  # dF_a . dF_b over the ring slots of the stored differences
     chol = np.zeros((m, m))
     rhs = np.zeros(m)
@@ -1681,20 +1710,23 @@ def gauss_seidel(
     n_diff = 0
     has_prev = False
     best = np.inf
+    extrapolated = False  # whether v is an Anderson extrapolation (not a sweep's or a correction's result)
     for sweep in range(max_sweeps):
         for q in range(na):
             x[2 * q] = v[act[q], 0]
             x[2 * q + 1] = v[act[q], 1]
         v_pre[:] = v
-        change = _sweep(ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck)
-        if change <= tol:
-            if change == 0.0:
-                return sweep + 1
+        change = _sweep(ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck, offv)
+        if change == 0.0:
+            rho[:] = 0.0  # nothing moved: no later update changed a neighbour
+            return sweep + 1
+        if change <= tol or (coarse and change > coarse_min * tol):
             _residual(ncol, oa, v, v_pre, rho)
-            if _dissipates(rho, v, friction, stuck, visc, root_step, dt, rubber, allowance):
-                return sweep + 1
-        elif coarse and change > coarse_min * tol:
-            _residual(ncol, oa, v, v_pre, rho)
+        if change <= tol and _dissipates(rho, v, friction, stuck, visc, root_step, dt, rubber, allowance):
+            return sweep + 1
+        was_extrapolated = extrapolated
+        extrapolated = False
+        if coarse and change > coarse_min * tol:  # (coarse_min >= 1)
             _coarse_correct(
                 ncol, oa, diag, cmap, rho, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
                 parent, hv, hd, hr, hx, grad, cfree,
@@ -1715,9 +1747,18 @@ def gauss_seidel(
                 na += 1
         size = 2 * na
         if change > 4.0 * best:
-            # the extrapolation went astray: restart the history from this plain sweep
+            # the extrapolation went astray: restart the history, from the last result that was not extrapolated
             n_diff = 0
             has_prev = False
+            if was_extrapolated:
+                for i in range(n):
+                    if not moved[i]:
+                        v[i, 0] = 0.0
+                        v[i, 1] = 0.0
+                for q in range(na):
+                    v[act[q], 0] = g_prev[2 * q]
+                    v[act[q], 1] = g_prev[2 * q + 1]
+                continue
         best = min(best, change)
         if not has_prev:
             for q in range(na):
@@ -1784,6 +1825,7 @@ def gauss_seidel(
                 for a in range(mk):
                     acc += gamma[a] * hist_g[a, k]
                 v[i, c] -= acc
+        extrapolated = True
     return max_sweeps + 1
 
 
@@ -1935,12 +1977,16 @@ def _finish(
     totals: FloatArray,
     ku: FloatArray,
     write_nodes: bool,
+    k_scale: float,
 ) -> float:
     """Advance the free ends, move sliding rubber anchors, fill the totals (and the per-node ``out`` if
     ``write_nodes``: a batch needs them after its last step only); returns the elastic energy.
 
     Energy: normal springs 1/2 f_n^2 / k_n, cantilevers and membrane 1/2 u^T K u with u = p - r, and the
-    rubber contact springs 1/2 k_c |p - anchor|^2. Updates ``ku`` to K u^{n+1} for the next step.
+    rubber contact springs 1/2 k_c |p - anchor|^2. Updates ``ku`` to K u^{n+1} for the next step: its
+    off-diagonal part K_off v is the solve's A_off v (``S_OFFV`` + ``S_RHO``) times ``k_scale`` = 1 / (dt beta +
+    dt^2), A_off = dt C_off + dt^2 K_off with C = beta K (the viscous Lame constants are the elastic ones times
+    beta); ``k_scale`` = 0 (the solve was capped, or C is not proportional to K) takes the product with K.
     """
     p = st[S_P]
     v = st[S_V]
@@ -2012,11 +2058,14 @@ def _finish(
         i_x += m * (vx - v_old[i, 0])
         i_y += m * (vy - v_old[i, 1])
         kinetic += 0.5 * m * (vx * vx + vy * vy)
-    # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (a gather; nothing to add while no node moves),
-    # and the cantilevers' and membrane's energy 1/2 u^T K u from it
+    # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (nothing to add while no node moves), and the
+    # cantilevers' and membrane's energy 1/2 u^T K u from it
     kt = nodes[N_KT]
     kd = dg[1]
     ko = ofd[1]
+    offv = st[S_OFFV]
+    rho = st[S_RHO]
+    off_scale = dt * k_scale
     for i in range(n):
         kx = ku[2 * i]
         ky = ku[2 * i + 1]
@@ -2025,12 +2074,16 @@ def _finish(
             vy = dt * v[i, 1]
             kx += kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
             ky += kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
-            for j in range(_WIDTH):
-                c = ncol[i, j]
-                ux = dt * v[c, 0]
-                uy = dt * v[c, 1]
-                kx += ko[i, j, 0] * ux + ko[i, j, 1] * uy
-                ky += ko[i, j, 2] * ux + ko[i, j, 3] * uy
+            if k_scale > 0.0:
+                kx += off_scale * (offv[i, 0] + rho[i, 0])
+                ky += off_scale * (offv[i, 1] + rho[i, 1])
+            else:
+                for j in range(_WIDTH):
+                    c = ncol[i, j]
+                    ux = dt * v[c, 0]
+                    uy = dt * v[c, 1]
+                    kx += ko[i, j, 0] * ux + ko[i, j, 1] * uy
+                    ky += ko[i, j, 2] * ux + ko[i, j, 3] * uy
             ku[2 * i] = kx
             ku[2 * i + 1] = ky
         energy += 0.5 * ((p[i, 0] - root[i, 0]) * kx + (p[i, 1] - root[i, 1]) * ky)
@@ -2136,6 +2189,7 @@ def _advance(
             work[W_KC, :n], st[S_E0, :n], dt, rubber, ctl[C_TOL] * capacity * dt, max_sweeps, hist_f, hist_g,
             st[S_FRIC, :n], stuck[:n], coarse, cmap, agg, off, nact, cl_ptr, cl_col, up_map, parent, hv, hd, hr, hx,
             work[W_GX : W_TANGENT + 1], _COARSE_MIN, cfree, st[S_DROOT, :n], _GHOST_ENERGY * normal_energy,
+            st[S_OFFV, :n], st[S_RHO, :n],
         )  # fmt: skip
         ctl[C_ITER] = min(sweeps, max_sweeps)
         ctl[C_SWEEPS] += min(sweeps, max_sweeps)
@@ -2146,7 +2200,7 @@ def _advance(
         last = k + 1 == stages.shape[0] or not (depth_lo < stages[k + 1, 0] <= depth_hi)
         energy = _finish(
             n, depth, sx, sy, origin_z, dt, rubber, nodes, ncol, ofd, dg, st, stuck, work, out, totals, ku,
-            last,
+            last, ctl[C_KSCALE] if sweeps <= max_sweeps else 0.0,
         )  # fmt: skip
         ctl[C_NSTATE] = n
         row = batch[k]
