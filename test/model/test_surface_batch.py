@@ -129,7 +129,7 @@ def system_matrix(solver: SurfaceSolver, n: int) -> sp.csr_matrix:
 
 def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential() -> None:
     """The level-1 system assembled by the kernel equals P^T H P (P: aggregate indicators on the sliding nodes,
-    H the linearised Hessian), and the corrected velocities have a lower step potential: in gross slip from an
+    H the linearised Hessian), level 2's its restriction likewise, and the corrected velocities have a lower step potential: in gross slip from an
     empty cache, then with a third of the nodes stuck and back (the cache's incremental updates)."""
     solver, n = slid(2e-3)
     dt = 1e-3
@@ -183,6 +183,19 @@ def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential(
                 if c < na:
                     got[2 * k : 2 * k + 2, 2 * c : 2 * c + 2] = hv[j].reshape(2, 2)
         np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-12 * np.abs(expect).max())
+        # level 2, from the cache carried up the levels: P2^T H P2 with P2 = P times the level-1 -> 2 aggregation
+        lo, n2 = int(lv.off[2]), int(solver._nact[2])
+        up = sp.csr_matrix((np.ones(2 * na), (np.arange(2 * na), (2 * (lv.parent[:na] - lo))[:, None].repeat(2, 1).ravel()
+                                                                   + np.tile([0, 1], na))), shape=(2 * na, 2 * n2))
+        expect2 = (up.T @ p.T @ h @ p @ up).toarray()
+        got2 = np.zeros((2 * n2, 2 * n2))
+        for k in range(n2):
+            got2[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = hd[lo + k].reshape(2, 2)
+            for j in range(lv.ptr[lo + k], lv.ptr[lo + k + 1]):
+                c = int(lv.col[j]) - lo
+                if c < n2:
+                    got2[2 * k : 2 * k + 2, 2 * c : 2 * c + 2] = hv[j].reshape(2, 2)
+        np.testing.assert_allclose(got2, expect2, rtol=1e-12, atol=1e-12 * np.abs(expect2).max())
         assert np.array_equal(cfree[:n], free)
         assert potential(u) < potential(v)
         assert np.all(u[stuck] == 0.0)

@@ -531,15 +531,15 @@ class SurfaceSolver:
         self.reset()
 
     def _coarse_buffers(self) -> None:
-        """The coarse correction's buffers (``_coarse_correct``): hv and hd hold each level's Galerkin blocks and,
-        in their second halves, the level-1 blocks cached for the nodes that were free at the last correction
-        (``_cfree``)."""
+        """The coarse correction's buffers (``_coarse_correct``): every level's Galerkin blocks of A for the nodes
+        that were free at the last correction (``_cfree``), off-diagonal in hv, diagonal in the second half of hd
+        (its first half: those plus the friction's Hessian)."""
         lv = self._levels
         blocks = lv.blocks if lv else 0
         total = lv.total if lv else 0
         self._cmap = np.zeros((2, self.surface.bundle.size, _WIDTH), dtype=np.int64)
         self._nact = np.zeros((lv.levels if lv else 0) + 1, dtype=np.int64)
-        self._hv = np.zeros((2 * blocks, 4))
+        self._hv = np.zeros((blocks, 4))
         self._hd = np.zeros((2 * total, 4))
         self._hr = np.zeros((total, 2))
         self._hx = np.zeros((total, 2))
@@ -671,7 +671,7 @@ class SurfaceSolver:
             )  # fmt: skip
             lvs.active(n, self._nact)
             # the cached level-1 blocks were summed from the last system's blocks: start again from no free node
-            self._hv[lvs.blocks :] = 0.0
+            self._hv[:] = 0.0
             self._hd[lvs.total :] = 0.0
             self._cfree[:] = False
             self._sys_key = (n, dt)
@@ -1383,6 +1383,28 @@ def _coarse_residual(a: int, ptr: IntArray, col: IntArray, hv: FloatArray, hd: F
 
 
 @njit(cache=True, nogil=True)
+def _lift(
+    t: int, sgn: float, block: FloatArray, hv: FloatArray, hd: FloatArray, na: int, levels: int, up_map: IntArray,
+    parent: IntArray,
+) -> None:
+    """Add sgn ``block`` to the coarse cache at level-1 block t (>= 0; an aggregate's diagonal if -(a + 1)) and
+    to every coarser block it is part of (``up_map`` and ``parent``, ``CoarseLevels``)."""
+    lv = 1
+    while t >= 0:
+        for q in range(4):
+            hv[t, q] += sgn * block[q]
+        if lv == levels:
+            return
+        t = up_map[t]
+        lv += 1
+    a = -t - 1
+    while a >= 0:
+        for q in range(4):
+            hd[na + a, q] += sgn * block[q]
+        a = parent[a]
+
+
+@njit(cache=True, nogil=True)
 def _coarse_correct(
     ncol: npt.NDArray[np.int32],
     oa: FloatArray,
@@ -1421,45 +1443,32 @@ def _coarse_correct(
     """
     n = v.shape[0]
     levels = off.shape[0] - 2
-    nb = hv.shape[0] // 2  # hv[nb + t], hd[na + a]: the cached level-1 blocks of the nodes free in ``cfree``
-    na = hd.shape[0] // 2
-    # The level-1 Galerkin blocks of A restricted to the free nodes change only where a node was freed or
-    # stuck since the last correction: add or remove those nodes' blocks (both (i, c) and (c, i)) in the cache.
+    na = hd.shape[0] // 2  # hd[na + a]: the cached diagonal blocks (of A's part) of every level
+    # The Galerkin blocks of A restricted to the free nodes change only where a node was freed or stuck since
+    # the last correction: add or remove those nodes' blocks (both (i, c) and (c, i)) in the cache, at every level.
+    # The friction's Hessian is node-diagonal, so the off-diagonal blocks ``hv`` are the cache itself.
     for i in range(n):
         free = not stuck[i]
         if free == cfree[i]:
             continue
         sgn = 1.0 if free else -1.0
-        a = na + agg[i]
-        for q in range(4):
-            hd[a, q] += sgn * diag[i, q]
+        _lift(-agg[i] - 1, sgn, diag[i], hv, hd, na, levels, up_map, parent)
         for j in range(_WIDTH):
             c = ncol[i, j]
             if c == i or not cfree[c]:
                 continue
-            for k in range(2):
-                r_e = i if k == 0 else c
-                e = j if k == 0 else cmap[1, i, j]
-                t = cmap[0, r_e, e]
-                if t >= 0:
-                    for q in range(4):
-                        hv[nb + t, q] += sgn * oa[r_e, e, q]
-                else:
-                    for q in range(4):
-                        hd[na - t - 1, q] += sgn * oa[r_e, e, q]
+            _lift(cmap[0, i, j], sgn, oa[i, j], hv, hd, na, levels, up_map, parent)
+            e = cmap[1, i, j]
+            _lift(cmap[0, c, e], sgn, oa[c, e], hv, hd, na, levels, up_map, parent)
         cfree[i] = free
     for lv in range(1, levels + 1):
-        cached = lv == 1
         for a in range(off[lv], off[lv] + nact[lv]):
             for q in range(4):
-                hd[a, q] = hd[na + a, q] if cached else 0.0
+                hd[a, q] = hd[na + a, q]
             r[a, 0] = 0.0
             r[a, 1] = 0.0
             x[a, 0] = 0.0
             x[a, 1] = 0.0
-            for j in range(ptr[a], ptr[a + 1]):
-                for q in range(4):
-                    hv[j, q] = hv[nb + j, q] if cached else 0.0
     # The sliding nodes' gradients and friction Hessians, into level 1.
     for i in range(n):
         if stuck[i]:
@@ -1484,19 +1493,11 @@ def _coarse_correct(
         grad[1, i] = gy
         grad[2, i] = sp
         grad[3, i] = w
-    for lv in range(1, levels):
+    for lv in range(1, levels):  # the friction's part of each diagonal block, up the levels
         for a in range(off[lv], off[lv] + nact[lv]):
             p = parent[a]
             for q in range(4):
-                hd[p, q] += hd[a, q]
-            for j in range(ptr[a], ptr[a + 1]):
-                t = up_map[j]
-                if t >= 0:
-                    for q in range(4):
-                        hv[t, q] += hv[j, q]
-                else:
-                    for q in range(4):
-                        hd[-t - 1, q] += hv[j, q]
+                hd[p, q] += hd[a, q] - hd[na + a, q]
     # V-cycle: one pre- and post-smoothing sweep per level, the coarsest level swept to convergence
     for lv in range(1, levels):
         _coarse_smooth(lv, 1, off, nact, ptr, col, hv, hd, r, x)
