@@ -129,8 +129,9 @@ def system_matrix(solver: SurfaceSolver, n: int) -> sp.csr_matrix:
 
 def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential() -> None:
     """The level-1 system assembled by the kernel equals P^T H P (P: aggregate indicators on the sliding nodes,
-    H the linearised Hessian), level 2's its restriction likewise, and the corrected velocities have a lower step potential: in gross slip from an
-    empty cache, then with a third of the nodes stuck and back (the cache's incremental updates)."""
+    H the linearised Hessian), level 2's likewise, and the corrected velocities have a lower step potential: in
+    gross slip from an empty cache, then with a third of the nodes stuck and back (the cache's incremental
+    updates)."""
     solver, n = slid(2e-3)
     dt = 1e-3
     v0 = solver._state[sf.S_V, :n].copy()
@@ -185,8 +186,8 @@ def test_coarse_correction_is_the_galerkin_restriction_and_lowers_the_potential(
         np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-12 * np.abs(expect).max())
         # level 2, from the cache carried up the levels: P2^T H P2 with P2 = P times the level-1 -> 2 aggregation
         lo, n2 = int(lv.off[2]), int(solver._nact[2])
-        up = sp.csr_matrix((np.ones(2 * na), (np.arange(2 * na), (2 * (lv.parent[:na] - lo))[:, None].repeat(2, 1).ravel()
-                                                                   + np.tile([0, 1], na))), shape=(2 * na, 2 * n2))
+        dof2 = (2 * (lv.parent[:na] - lo))[:, None] + np.array([0, 1])
+        up = sp.csr_matrix((np.ones(2 * na), (np.arange(2 * na), dof2.ravel())), shape=(2 * na, 2 * n2))
         expect2 = (up.T @ p.T @ h @ p @ up).toarray()
         got2 = np.zeros((2 * n2, 2 * n2))
         for k in range(n2):
