@@ -228,7 +228,7 @@ def test_a_mesh_wider_than_the_rows_is_refused_by_name() -> None:
 
 
 def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
-    """``_residual`` (the later neighbours' updates) equals A v - b - dt f computed in full after one sweep."""
+    """The sweep's residual (the later neighbours' updates, scattered) equals A v - b - dt f in full after it."""
     solver, n = slid(0.6e-3)
     dt = 1e-3
     st, w = solver._state, solver._work
@@ -236,14 +236,12 @@ def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
     v = st[sf.S_V, :n]
     xy = solver._nodes[sf.N_X : sf.N_Y + 1, :n].T
     v[:] = v + 1e-5 * np.c_[np.sin(400.0 * xy[:, 0]), np.cos(300.0 * xy[:, 1])] * ~solver._stuck[:n, None]
-    v_pre = v.copy()
+    rho = np.full((n, 2), np.nan)  # every entry written by the sweep
     sf._sweep(
         solver._ncol, solver._ofd[0], solver._dg[0], solver._eig, solver._b[: 2 * n], v, w[sf.W_LIMIT, :n],
         w[sf.W_FK, :n], w[sf.W_VISC, :n], w[sf.W_KC, :n], st[sf.S_E0, :n], dt, False, st[sf.S_FRIC, :n],
-        solver._stuck[:n], np.zeros((n, 2)),
+        solver._stuck[:n], np.zeros((n, 2)), rho,
     )  # fmt: skip
-    rho = np.zeros((n, 2))
-    sf._residual(solver._ncol, solver._ofd[0], v, v_pre, rho)
     full = (system_matrix(solver, n) @ v.ravel() - solver._b[: 2 * n]).reshape(n, 2) - dt * st[sf.S_FRIC, :n]
     scale = float(np.abs(solver._b[: 2 * n]).max())
     np.testing.assert_allclose(rho, full, rtol=0.0, atol=1e-9 * scale)

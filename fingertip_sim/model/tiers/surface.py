@@ -1247,13 +1247,19 @@ def _sweep(
     friction: FloatArray,
     stuck: BoolArray,
     offv: FloatArray,
+    rho: FloatArray,
 ) -> float:
     """One forward sweep of exact 2x2 block updates over the first n = len(v) nodes; returns
     sum_i |A_ii dv_i| (impulse units). ``oa``: A's off-diagonal blocks in the fixed-width rows of ``ncol``;
     ``diag``: its diagonal blocks (xx, xy, yx, yy). ``offv`` gets each node's sum_j A_ij v_j as its update saw
-    it (with the residual ``_residual`` then leaves, the off-diagonal product at the sweep's end)."""
+    it, ``rho`` the residual the sweep leaves, rho = A v - b - dt f: each node's update is exact with its
+    neighbours as they were, so what is left is sum_{j > i} A_ij dv_j, the later updates of its neighbours,
+    scattered as they happen (A_ij = A_ji^T). offv + rho is A_off v at the sweep's end."""
     n = v.shape[0]
     change = 0.0
+    for i in range(n):
+        rho[i, 0] = 0.0
+        rho[i, 1] = 0.0
     moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
     for i in range(n):
         if v[i, 0] != 0.0 or v[i, 1] != 0.0:
@@ -1264,6 +1270,8 @@ def _sweep(
         if moving > 0:
             for j in range(_WIDTH):
                 c = ncol[i, j]
+                if c == i:
+                    break  # the padding
                 ux = v[c, 0]
                 uy = v[c, 1]
                 sx += oa[i, j, 0] * ux + oa[i, j, 1] * uy
@@ -1344,6 +1352,11 @@ def _sweep(
             change += math.sqrt((dxx * ddx + dxy * ddy) ** 2 + (dxy * ddx + dyy * ddy) ** 2)
             v[i, 0] = nx
             v[i, 1] = ny
+            for j in range(_WIDTH):
+                c = ncol[i, j]
+                if c < i:  # (padding has c == i)
+                    rho[c, 0] += oa[i, j, 0] * ddx + oa[i, j, 2] * ddy
+                    rho[c, 1] += oa[i, j, 1] * ddx + oa[i, j, 3] * ddy
         friction[i, 0] = fx
         friction[i, 1] = fy
         stuck[i] = st
@@ -1437,7 +1450,7 @@ def _coarse_correct(
     The sliding nodes' Hessian is A + dt (w_i / |v_i| (I - d_i d_i^T) + c_i I), the stuck nodes held; its
     Galerkin restriction to piecewise-constant aggregate velocities is summed block by block. The gradient
     A v - b + dt (w_i d_i + c_i v_i) of a node a sweep has just solved is the residual its later neighbours'
-    updates left (``rho``, ``_residual``), so it comes without a product with A here. This is the
+    updates left (``rho``, ``_sweep``), so it comes without a product with A here. This is the
     part a sweep leaves: the smooth modes, the near-rigid ones above all (along the sliding direction the
     membrane's coupling is balanced only by the node masses and the cantilevers).
     """
@@ -1565,24 +1578,6 @@ def _coarse_correct(
 
 
 @njit(cache=True, nogil=True)
-def _residual(ncol: npt.NDArray[np.int32], oa: FloatArray, v: FloatArray, v_pre: FloatArray, rho: FloatArray) -> None:
-    """rho = A v - b - dt f after a sweep from v_pre: each node's update is exact with its neighbours as they
-    were, so what is left is sum_{j > i} A_ij (v_j - v_pre_j), the later updates of its neighbours."""
-    for i in range(v.shape[0]):
-        gx = 0.0
-        gy = 0.0
-        for j in range(_WIDTH):
-            c = ncol[i, j]
-            if c > i:
-                dx = v[c, 0] - v_pre[c, 0]
-                dy = v[c, 1] - v_pre[c, 1]
-                gx += oa[i, j, 0] * dx + oa[i, j, 1] * dy
-                gy += oa[i, j, 2] * dx + oa[i, j, 3] * dy
-        rho[i, 0] = gx
-        rho[i, 1] = gy
-
-
-@njit(cache=True, nogil=True)
 def _dissipates(
     rho: FloatArray,
     v: FloatArray,
@@ -1594,7 +1589,7 @@ def _dissipates(
     rubber: bool,
     allowance: float,
 ) -> bool:
-    """Whether the work of the residual ``rho`` a sweep leaves (``_residual``) is at most half the step's
+    """Whether the work of the residual ``rho`` a sweep leaves (``_sweep``) is at most half the step's
     dissipation plus ``_GHOST_WORK`` of the stage's work through the friction and ``allowance`` (round-off: a
     fraction ``_GHOST_ENERGY`` of the normal springs' energy, for a contact that neither dissipates nor takes
     work through its friction, as a frictionless one), so that a step stopped at the tolerance still never
@@ -1665,7 +1660,7 @@ def gauss_seidel(
     rho: FloatArray,
 ) -> int:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped).
-    Unless capped, v is the last sweep's result and ``offv`` + ``rho`` is A_off v (``_sweep``, ``_residual``).
+    Unless capped, v is the last sweep's result and ``offv`` + ``rho`` is A_off v (``_sweep``).
 
     Minimises the step's convex potential 1/2 v^T A v - b^T v + sum_i phi_i(v_i): phi_i = dt (w_i |v_i|
     + c_i / 2 |v_i|^2) for Coulomb (w_i = ``limit``: static for a node that stuck last step until it breaks
@@ -1701,7 +1696,6 @@ def gauss_seidel(
             act[na] = i
             na += 1
     x = np.zeros(2 * n)
-    v_pre = np.empty((n, 2))  # the iterate before the current sweep
     gram = np.zeros((m, m))  # dF_a . dF_b over the ring slots of the stored differences
     chol = np.zeros((m, m))
     rhs = np.zeros(m)
@@ -1716,13 +1710,11 @@ def gauss_seidel(
         for q in range(na):
             x[2 * q] = v[act[q], 0]
             x[2 * q + 1] = v[act[q], 1]
-        v_pre[:] = v
-        change = _sweep(ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck, offv)
+        change = _sweep(
+            ncol, oa, diag, eig, b, v, limit, f_kinetic, visc, k_c, e0, dt, rubber, friction, stuck, offv, rho
+        )  # fmt: skip
         if change == 0.0:
-            rho[:] = 0.0  # nothing moved: no later update changed a neighbour
             return sweep + 1
-        if change <= tol or (coarse and change > coarse_min * tol):
-            _residual(ncol, oa, v, v_pre, rho)
         if change <= tol and _dissipates(rho, v, friction, stuck, visc, root_step, dt, rubber, allowance):
             return sweep + 1
         was_extrapolated = extrapolated
