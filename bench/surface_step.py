@@ -268,7 +268,9 @@ def scene_lines(runs: list[dict[str, Any]], before: dict[str, Any] | None) -> li
             f"| {r['sweeps']} | {scene_accuracy(r, ref)} |"
         )
     if before is not None:
-        lines += ["", f"Before: {before.get('label', 'an earlier commit')}."]
+        lines += ["", f"Before: {before.get('label', 'an earlier commit')}. Its accuracy columns are against this "
+                  "run's `active_set` reference, so they include any change of the discretisation between the two "
+                  "(the mesh, for one)."]
     return lines
 
 

@@ -151,7 +151,9 @@ def write_results(
         f"Produced by `fingertip-sim bench{' --quick' if args.quick else ''}` in {elapsed:.0f} s on "
         f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, one thread "
         f"(NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS')}). Cost is wall time per simulated second "
-        f"(median of {1 if args.quick else args.repeats}); errors are against the reference `{reference.label}` "
+        + ("(one run)" if args.quick else f"(median of {args.repeats} runs, or of as many as make "
+           f"{tradeoff.MIN_TIMED:g} s for a short run)")
+        + f"; errors are against the reference `{reference.label}` "
         "of the same scene: relative L2 of the friction-force curve and of the stick-ratio curve over the whole "
         "press-slide-reverse run, and the relative error of the stage displacement at gross slip.\n",
     ]

@@ -102,10 +102,19 @@ def lumped_gross_slip(scene: Scene) -> float:
     return s
 
 
+MIN_TIMED = 0.5  # [s] of timed runs per configuration, at least
+MAX_REPEATS = 1000
+
+
 def run_variant(
     scene: Scene, variant: Variant, slide: float, reverse: float, repeats: int
 ) -> tuple[TimeSeries, float, int]:
-    """One configuration: its time series, the median wall time per run, and the contact-node count."""
+    """One configuration: its time series, the median wall time per run, and the contact-node count.
+
+    With ``repeats`` > 1, a run shorter than ``MIN_TIMED`` / ``repeats`` is repeated until the runs add up to
+    ``MIN_TIMED`` (at most ``MAX_REPEATS``): a lumped run of the bench scene takes ~0.2 ms, where a scheduler
+    hiccup in three runs moved its median by a third (6350x real time in one bench run, 4790x in the next, the
+    code unchanged)."""
     profile = press_slide_profile(
         depth=scene.depth,
         dt=variant.dt,
@@ -116,9 +125,9 @@ def run_variant(
     )
     stages = stage_array(profile)
     config = scene.config(tier=variant.tier, node_spacing=variant.node_spacing)
-    walls = []
+    walls: list[float] = []
     ts: TimeSeries | None = None
-    for _ in range(repeats):
+    while len(walls) < repeats or (repeats > 1 and sum(walls) < MIN_TIMED and len(walls) < MAX_REPEATS):
         model = Fingertip(config)
         t0 = time.perf_counter()
         ts = simulate(model, stages, variant.dt)
