@@ -375,8 +375,8 @@ def press_check(config: FingertipConfig, force: float) -> str:
     if limit >= need:
         return ""
     return (f"The node's bundle tier loads this file but limits its stage depth to {limit * 1e3:.3g} mm, below the "
-            f"{need * 1e3:.3g} mm of {force:g} N, so it cannot press this finger to Table 1's forces yet "
-            "(`tiers/bundle.py` `_FingerpadPath.max_stage_depth` when the columns cannot reach its 50 N cap).")
+            f"{need * 1e3:.3g} mm of {force:g} N (`Fingertip.max_depth`), so it cannot press this finger to "
+            "Table 1's forces.")
 
 
 def write_seed002_params(fit: Seed002Fit, friction: cal.FrictionFit, path: Path, source: str,
