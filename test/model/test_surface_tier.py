@@ -377,10 +377,12 @@ def test_a_frictionless_contact_converges_without_the_sweep_cap() -> None:
     assert np.all(np.abs(out.force[:, :2]) < 1e-9)  # and no friction force at all
 
 
-def test_a_viscosity_dominated_membrane_converges_without_the_sweep_cap() -> None:
+@pytest.mark.parametrize("spacing", [0.5e-3, 0.25e-3])
+def test_a_viscosity_dominated_membrane_converges_without_the_sweep_cap(spacing: float) -> None:
     """viscosity 1e6 Pa s (an A dominated by the viscous membrane): every step within the cap. Anderson depth 2,
-    or dropping Anderson after 50 sweeps, left 20-30 of these 320 steps at the 2000-sweep cap."""
-    ft = make(viscosity=1e6, node_spacing=0.5e-3)
+    or dropping Anderson after 50 sweeps, left 20-30 of these 320 steps at the 2000-sweep cap (0.5 mm); at 0.25 mm
+    3 sliding steps sat at 1.0-1.2 tolerances to the cap while the coarse correction waited for 3 tolerances."""
+    ft = make(viscosity=1e6, node_spacing=spacing)
     solver = ft.solver
     assert isinstance(solver, SurfaceSolver)
     stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.02, speed=V, slide_distance=1.5e-3))

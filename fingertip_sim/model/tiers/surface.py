@@ -95,6 +95,9 @@ T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC
 # A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
 # correction: a correction there costs more than it saves (sweeps over the bench scene: 1x 3520, 3x 3479, 6x 4085).
 _COARSE_MIN = 3.0
+# ... except in a long solve: there the error left is the smooth modes that only the correction reduces (viscosity
+# 1e6 Pa s at 0.25 mm, all nodes sliding: the change sat at 1.0-1.2 tolerances for 2000 plain sweeps).
+_COARSE_ALWAYS_AFTER = 20
 # A step's residual may do at most this fraction of the stage's work beside half the dissipation: the energy
 # balance's round-off (stability.ENERGY_RTOL is 1e-7 of the whole run's work), for steps that dissipate nothing.
 _GHOST_WORK = 1e-8
@@ -1672,16 +1675,16 @@ def gauss_seidel(
     of the contact set (``ncol``, ``_build_system``), ``diag`` (n, 4) its diagonal blocks, ``eig`` those plus
     dt c_i I decomposed (``_build_system``). Converged when a sweep moves the nodes by at most ``tol`` in
     impulse units, sum_i |A_ii dv_i|, and the residual it leaves cannot create energy (``_dissipates``). A
-    sweep that does not converge is followed, for Coulomb friction and above ``coarse_min`` tolerances, by
-    the coarse correction (``_coarse_correct``) of the smooth modes it leaves behind. Sweep and correction
-    are a fixed-point map v -> G(v); Anderson mixing over the last m = len(hist_f) - 1 residuals G(v) - v
-    (type II, regularised normal equations) extrapolates the slow, smooth modes that the membrane's
-    coupling leaves to a plain sweep. When a sweep from an extrapolated point moves the nodes by more than 4x the
-    smallest change so far, the extrapolation went astray: its history is dropped and the solve goes back to the
-    last iterate that was not extrapolated, G of the point before (without going back, a step of the bench
-    hemisphere at dt = 1e-2 on the alternating-diagonal mesh wandered to the 2000-sweep cap with Anderson restarting
-    every few sweeps; keeping only extrapolations that lower the step's potential instead left a viscosity-dominated
-    membrane at the cap).
+    sweep that does not converge is followed, for Coulomb friction and above ``coarse_min`` tolerances (any
+    change from the ``_COARSE_ALWAYS_AFTER``-th sweep on), by the coarse correction (``_coarse_correct``) of
+    the smooth modes it leaves behind. Sweep and correction are a fixed-point map v -> G(v); Anderson mixing
+    over the last m = len(hist_f) - 1 residuals G(v) - v (type II, regularised normal equations) extrapolates
+    the slow, smooth modes that the membrane's coupling leaves to a plain sweep. When a sweep from an
+    extrapolated point moves the nodes by more than 4x the smallest change so far, the extrapolation went
+    astray: its history is dropped and the solve goes back to the last iterate that was not extrapolated, G of
+    the point before (without going back, a step of the bench hemisphere at dt = 1e-2 on the alternating-diagonal
+    mesh wandered to the 2000-sweep cap with Anderson restarting every few sweeps; keeping only extrapolations
+    that lower the step's potential instead left a viscosity-dominated membrane at the cap).
     """
     m = hist_f.shape[0] - 1
     n = v.shape[0]
@@ -1719,7 +1722,7 @@ def gauss_seidel(
             return sweep + 1
         was_extrapolated = extrapolated
         extrapolated = False
-        if coarse and change > coarse_min * tol:  # (coarse_min >= 1)
+        if coarse and change > tol and (change > coarse_min * tol or sweep >= _COARSE_ALWAYS_AFTER):
             _coarse_correct(
                 ncol, oa, diag, cmap, rho, v, limit, visc, dt, stuck, agg, off, nact, cl_ptr, cl_col, up_map,
                 parent, hv, hd, hr, hx, grad, cfree,
