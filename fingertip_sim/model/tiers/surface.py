@@ -1260,11 +1260,10 @@ def _sweep(
     scattered as they happen (A_ij = A_ji^T). offv + rho is A_off v at the sweep's end."""
     n = v.shape[0]
     change = 0.0
+    moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
     for i in range(n):
         rho[i, 0] = 0.0
         rho[i, 1] = 0.0
-    moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
-    for i in range(n):
         if v[i, 0] != 0.0 or v[i, 1] != 0.0:
             moving += 1
     for i in range(n):
@@ -1847,9 +1846,10 @@ def _prepare(
     stuck: BoolArray,
     work: FloatArray,
     b: FloatArray,
-) -> float:
+) -> tuple[float, float]:
     """Roots, normal forces, limits, the step's right-hand side and the warm start; returns the force scale of
-    the stopping test: the sum of the static limits, at least ``_MIN_CAPACITY`` times the normal load.
+    the stopping test (the sum of the static limits, at least ``_MIN_CAPACITY`` times the normal load) and the
+    normal springs' energy, sum_i 1/2 f_n,i^2 / k_n,i.
 
     Nodes n_prev..n-1 have just touched down: unstrained at their roots, at rest, stuck (as the reference).
     b = M v^n - dt K (p^n - r^{n+1}) + dt C r', with r' = (r^{n+1} - r^n) / dt (C r' only if ``damped``).
@@ -1889,8 +1889,10 @@ def _prepare(
     fn = work[W_FN]
     fs = work[W_FS]
     fk = work[W_FK]
+    normal_energy = 0.0
     for i in range(n):
         fn[i] = kn[i] * (depth - gap[i])
+        normal_energy += 0.5 * fn[i] * (depth - gap[i])  # f_n = k_n (d - g), without the division
     friction_limits(fparams, fn[:n], area[:n], fs[:n], fk[:n])
     rubber = fparams[P_LAW] == RUBBER
     gamma = fparams[P_GAMMA]
@@ -1950,13 +1952,12 @@ def _prepare(
         b[2 * i + 1] = by
     # the solve's force scale: at least a percent of the normal load, so that a (nearly) frictionless
     # contact, whose capacity vanishes, still has a tolerance the sweeps can reach
-    return max(capacity, _MIN_CAPACITY * load)
+    return max(capacity, _MIN_CAPACITY * load), normal_energy
 
 
 @njit(cache=True, nogil=True)
 def _finish(
     n: int,
-    depth: float,
     sx: float,
     sy: float,
     origin_z: float,
@@ -1974,15 +1975,17 @@ def _finish(
     ku: FloatArray,
     write_nodes: bool,
     k_scale: float,
+    normal_energy: float,
 ) -> float:
     """Advance the free ends, move sliding rubber anchors, fill the totals (and the per-node ``out`` if
     ``write_nodes``: a batch needs them after its last step only); returns the elastic energy.
 
-    Energy: normal springs 1/2 f_n^2 / k_n, cantilevers and membrane 1/2 u^T K u with u = p - r, and the
-    rubber contact springs 1/2 k_c |p - anchor|^2. Updates ``ku`` to K u^{n+1} for the next step: its
-    off-diagonal part K_off v is the solve's A_off v (``S_OFFV`` + ``S_RHO``) times ``k_scale`` = 1 / (dt beta +
-    dt^2), A_off = dt C_off + dt^2 K_off with C = beta K (the viscous Lame constants are the elastic ones times
-    beta); ``k_scale`` = 0 (the solve was capped, or C is not proportional to K) takes the product with K.
+    Energy: normal springs 1/2 f_n^2 / k_n (``normal_energy``, ``_prepare``'s), cantilevers and membrane
+    1/2 u^T K u with u = p - r, and the rubber contact springs 1/2 k_c |p - anchor|^2. Updates ``ku`` to
+    K u^{n+1} for the next step: its off-diagonal part K_off v is the solve's A_off v (``S_OFFV`` + ``S_RHO``)
+    times ``k_scale`` = 1 / (dt beta + dt^2), A_off = dt C_off + dt^2 K_off with C = beta K (the viscous Lame
+    constants are the elastic ones times beta); ``k_scale`` = 0 (the solve was capped, or C is not proportional
+    to K) takes the product with K.
     """
     p = st[S_P]
     v = st[S_V]
@@ -1992,7 +1995,6 @@ def _finish(
     root = st[S_ROOT]
     friction = st[S_FRIC]
     area = nodes[N_AREA]
-    gap = nodes[N_GAP]
     mass = nodes[N_MASS]
     fn = work[W_FN]
     visc = work[W_VISC]
@@ -2000,7 +2002,7 @@ def _finish(
     f_x = f_y = f_z = m_x = m_y = m_z = 0.0
     stick_area = contact_area = 0.0
     n_stick = 0
-    energy = 0.0
+    energy = normal_energy
     i_x = i_y = kinetic = 0.0
     moving = False
     for i in range(n):
@@ -2049,7 +2051,6 @@ def _finish(
         m_x += dy * f_n + origin_z * fy
         m_y -= origin_z * fx + dx * f_n
         m_z += dx * fy - dy * fx
-        energy += 0.5 * f_n * (depth - gap[i])  # 1/2 f_n^2 / k_n, f_n = k_n (d - g), without the division
         m = mass[i]
         i_x += m * (vx - v_old[i, 0])
         i_y += m * (vy - v_old[i, 1])
@@ -2171,15 +2172,11 @@ def _advance(
         fresh = int(ctl[C_FRESH]) + 1
         ctl[C_FRESH] = fresh % 1024
         same = n_prev == n and n_state == n and theta == ctl[C_THETA] and fresh % 1024 != 0
-        capacity = _prepare(
+        capacity, normal_energy = _prepare(
             n, n_prev, depth, sx, sy, cth, sth, dt, nodes, fparams, ncol, ofd, dg, damped and not same, same,
             ku, st, stuck, work, b,
         )  # fmt: skip
         ctl[C_THETA] = theta
-        normal_energy = 0.0
-        fn = work[W_FN]
-        for i in range(n):
-            normal_energy += 0.5 * fn[i] * (depth - gap[i])
         sweeps = gauss_seidel(
             ncol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
             work[W_KC, :n], st[S_E0, :n], dt, rubber, ctl[C_TOL] * capacity * dt, max_sweeps, hist_f, hist_g,
@@ -2195,8 +2192,8 @@ def _advance(
         # the per-node outputs are read after the kernel returns: only the last step of this contact set writes them
         last = k + 1 == stages.shape[0] or not (depth_lo < stages[k + 1, 0] <= depth_hi)
         energy = _finish(
-            n, depth, sx, sy, origin_z, dt, rubber, nodes, ncol, ofd, dg, st, stuck, work, out, totals, ku,
-            last, ctl[C_KSCALE] if sweeps <= max_sweeps else 0.0,
+            n, sx, sy, origin_z, dt, rubber, nodes, ncol, ofd, dg, st, stuck, work, out, totals, ku,
+            last, ctl[C_KSCALE] if sweeps <= max_sweeps else 0.0, normal_energy,
         )  # fmt: skip
         ctl[C_NSTATE] = n
         row = batch[k]
