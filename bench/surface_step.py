@@ -47,8 +47,18 @@ from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.state import Phase, StageInput
 from fingertip_sim.model.tiers.seed import SeedSolver
 from fingertip_sim.model.tiers.surface import SurfaceSolver
-from fingertip_sim.model.timeseries import press_slide_profile, stage_array
-from fingertip_sim.studies.tradeoff import SCENES, Variant, loglog_slope, lumped_gross_slip, run_variant, warm_up
+from fingertip_sim.model.timeseries import press_slide_profile
+from fingertip_sim.studies.tradeoff import (
+    SCALING_SPACINGS,
+    SCALING_UNTIMED,
+    SCENES,
+    Variant,
+    loglog_slope,
+    lumped_gross_slip,
+    run_variant,
+    scaling_stages,
+    warm_up,
+)
 
 DT = 1e-3
 PHASES = ("press", "stick", "partial slip", "gross slip")
@@ -180,27 +190,21 @@ def scene_run(spacing: float, reference: bool) -> dict[str, Any]:
     return out
 
 
-# The node counts of `fingertip-sim bench`'s cost-against-node-count table (fingertip_sim/commands/bench.py).
-SCALING_SPACINGS = (0.79e-3, 0.5e-3, 0.35e-3, 0.25e-3, 0.18e-3, 0.125e-3, 0.079e-3)
-
-
 def scaling_sweeps(spacings: tuple[float, ...], steps: int = 400) -> list[dict[str, float]]:
     """The bench's node-count scene (``tradeoff.scaling_study``: press to 1 mm in 10 ms, slide at 5 mm/s, 1 ms
     steps) through the batch path, split into sweeps per step and the cost of a sweep: where the growth is."""
     out = []
+    stages = scaling_stages(dt=DT, steps=steps)
     for h in spacings:
-        stages = stage_array(
-            press_slide_profile(depth=1e-3, dt=DT, press_time=0.01, speed=5e-3, slide_distance=steps * 5e-3 * DT)
-        )
         ft = Fingertip(FingertipConfig(tier="surface", node_spacing=h))
         solver = ft.solver
         assert isinstance(solver, SurfaceSolver)
-        ft.run(stages[:20], DT)
+        ft.run(stages[:SCALING_UNTIMED], DT)
         done = solver.sweeps_total
         t0 = time.perf_counter()
-        ft.run(stages[20:], DT)
+        ft.run(stages[SCALING_UNTIMED:], DT)
         wall = time.perf_counter() - t0
-        k = len(stages) - 20
+        k = len(stages) - SCALING_UNTIMED
         n = ft.bundle.n_in_contact(1e-3)
         sweeps = (solver.sweeps_total - done) / k
         out.append({"nodes": n, "us": 1e6 * wall / k, "sweeps": sweeps, "ns_node_sweep": 1e9 * wall / k / sweeps / n})

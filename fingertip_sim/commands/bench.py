@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
                 config = scene.config(tier=tier, node_spacing=v.node_spacing)
                 step_us, n = tradeoff.sample_step_cost(config, v.dt, steps=COST_ONLY[tier])
                 measurements.append(tradeoff.Measurement.cost_only(scene.name, v, n, COST_ONLY[tier], step_us))
-    spacings = (1.0e-3, 0.5e-3) if args.quick else (0.79e-3, 0.5e-3, 0.35e-3, 0.25e-3, 0.18e-3, 0.125e-3, 0.079e-3)
+    spacings = (1.0e-3, 0.5e-3) if args.quick else tradeoff.SCALING_SPACINGS
     scaling = tradeoff.scaling_study(
         full_tiers, spacings, steps=50 if args.quick else 400, repeats=1 if args.quick else 3
     )

@@ -197,6 +197,19 @@ def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
     return front
 
 
+# Cost against the node count: node spacings from ~100 to ~10,000 contact nodes at 1 mm depth, and the steps run
+# before the timing (the press to 1 mm in 10 ms and the slide's first steps).
+SCALING_SPACINGS = (0.79e-3, 0.5e-3, 0.35e-3, 0.25e-3, 0.18e-3, 0.125e-3, 0.079e-3)
+SCALING_UNTIMED = 20
+
+
+def scaling_stages(*, dt: float = 1e-3, steps: int = 400, speed: float = 5e-3) -> FloatArray:
+    """The node-count scene: the hemisphere pressed to 1 mm in 10 ms, then slid at ``speed`` for ``steps`` steps."""
+    return stage_array(
+        press_slide_profile(depth=1e-3, dt=dt, press_time=0.01, speed=speed, slide_distance=steps * speed * dt)
+    )
+
+
 def scaling_study(
     tiers: Sequence[str], spacings: Sequence[float], *, dt: float = 1e-3, steps: int = 400, repeats: int = 3
 ) -> list[tuple[str, int, float]]:
@@ -205,17 +218,14 @@ def scaling_study(
     for tier in tiers:
         for h in spacings:
             config = FingertipConfig(tier=tier, node_spacing=h)
-            speed = 5e-3
-            stages = stage_array(
-                press_slide_profile(depth=1e-3, dt=dt, press_time=0.01, speed=speed, slide_distance=steps * speed * dt)
-            )
+            stages = scaling_stages(dt=dt, steps=steps)
             walls = []
             for _ in range(repeats):
                 model = Fingertip(config)
-                simulate(model, stages[:20], dt)
+                simulate(model, stages[:SCALING_UNTIMED], dt)
                 t0 = time.perf_counter()
-                simulate(model, stages[20:], dt)
-                walls.append((time.perf_counter() - t0) / (len(stages) - 20))
+                simulate(model, stages[SCALING_UNTIMED:], dt)
+                walls.append((time.perf_counter() - t0) / (len(stages) - SCALING_UNTIMED))
             out.append((tier, int(Fingertip(config).bundle.n_in_contact(1e-3)), float(np.median(walls)) * 1e6))
     return out
 
