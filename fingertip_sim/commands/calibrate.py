@@ -32,6 +32,7 @@ import itertools
 import math
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -309,6 +310,11 @@ def _err(model: float, measured: float) -> str:
     return f"{100 * (model / measured - 1):+.1f} %"
 
 
+def _errors(model: Sequence[float], table: list[dict[str, float]], key: str) -> list[float]:
+    """Relative errors of ``model`` against each row's measured ``key``."""
+    return [m / t[key] - 1.0 for m, t in zip(model, table, strict=True)]
+
+
 def _within(errors: list[float], table: list[dict[str, float]]) -> str:
     ok = [f"{t['force']:g} N" for e, t in zip(errors, table, strict=True) if abs(e) <= 0.10]
     bad = [f"{t['force']:g} N ({100 * e:+.1f} %)" for e, t in zip(errors, table, strict=True) if abs(e) > 0.10]
@@ -337,11 +343,9 @@ def _fit_table(fit: Seed002Fit, table: list[dict[str, float]]) -> str:
 
 
 def _verdict(fit: Seed002Fit, table: list[dict[str, float]]) -> str:
-    def errs(model: list[float], key: str) -> list[float]:
-        return [m / t[key] - 1.0 for m, t in zip(model, table, strict=True)]
-
-    return (f"Area: {_within(errs(fit.area, 'area'), table)}. CoF rubber: {_within(errs(fit.cof_rubber, 'cof'), table)}"
-            f". CoF adhesive: {_within(errs(fit.cof_adhesive, 'cof'), table)}.")
+    return (f"Area: {_within(_errors(fit.area, table, 'area'), table)}. CoF rubber: "
+            f"{_within(_errors(fit.cof_rubber, table, 'cof'), table)}"
+            f". CoF adhesive: {_within(_errors(fit.cof_adhesive, table, 'cof'), table)}.")
 
 
 # The friction laws whose one level parameter is fitted to Table 1's CoF column on the area-only fit's contact:
@@ -412,10 +416,6 @@ def _level(fit: cal.FrictionFit, value: float) -> str:
     return f"{fmt(value, 4)}{' ' + unit if unit else ''}"
 
 
-def _friction_errors(fit: cal.FrictionFit, table: list[dict[str, float]]) -> list[float]:
-    return [m / t["cof"] - 1.0 for m, t in zip(fit.model, table, strict=True)]
-
-
 def _friction_text(main: Seed002Fit, fits: list[cal.FrictionFit], table: list[dict[str, float]],
                    params_out: Path | None, press: str = "") -> str:
     rows = _cof_rows(table)
@@ -424,10 +424,10 @@ def _friction_text(main: Seed002Fit, fits: list[cal.FrictionFit], table: list[di
     jensen = [m / (local.fitted * f ** (-1.0 / 3.0)) for m, f in zip(local.model, forces, strict=True)]
     spread = 100.0 * (max(jensen) / min(jensen) - 1.0)
     check = max(abs(cal.level_optimum(f, rows) / f.fitted - 1.0) for f in fits)
-    area_errors = [a / t["area"] - 1.0 for a, t in zip(main.area, table, strict=True)]
+    area_errors = _errors(main.area, table, "area")
     summary = []
     for (key, _, _, label), f in zip(FRICTION_FITS, fits, strict=True):
-        errors = _friction_errors(f, table)
+        errors = _errors(f.model, table, "cof")
         summary.append([f"({key}) {label}", f"`{f.name}`", _level(f, f.start), f"**{_level(f, f.fitted)}**",
                         f.evaluations, f"{f.objective_start:.3g} -> {f.objective:.3g}", f"{f.quality[0].r2:.3f}",
                         f"{100 * f.quality[0].max_rel_error:.1f} %",
@@ -444,7 +444,7 @@ def _friction_text(main: Seed002Fit, fits: list[cal.FrictionFit], table: list[di
     yaml_note = (f" The area-fitted finger with this fitted law is `{params_out}` (tier bundle, shape fingerpad), "
                  "which the node loads with `--params-file`." + (f" {press}" if press else "")
                  if params_out is not None else "")
-    verdicts = ". ".join(f"CoF ({key}) {label}: {_within(_friction_errors(f, table), table)}"
+    verdicts = ". ".join(f"CoF ({key}) {label}: {_within(_errors(f.model, table, 'cof'), table)}"
                          for (key, _, _, label), f in zip(FRICTION_FITS, fits, strict=True))
     return (
         "\n**K fitted to the CoF column, contact from the area-only fit.** The issue's `calibrate` fits the friction "
@@ -628,7 +628,7 @@ def seed002_study(params: FingertipConfig, reference: Path, fit: list[str], rubb
             "K fitted to the CoF column on this contact (only the friction level, as above): "
             + "; ".join(f"({key}) {label} {_level(ff, ff.fitted)}: "
                         + ", ".join(_err(m, t["cof"]) for m, t in zip(ff.model, table, strict=True))
-                        + f" ({_within(_friction_errors(ff, table), table)})"
+                        + f" ({_within(_errors(ff.model, table, 'cof'), table)})"
                         for (key, _, _, label), ff in zip(FRICTION_FITS, alt_fits, strict=True))
             + ".\n"
         )
@@ -642,11 +642,11 @@ def _friction_summary(fits: list[cal.FrictionFit], table: list[dict[str, float]]
         "With K fitted to the CoF column (one friction parameter; the contact kept exactly from the area-only fit), "
         f"seed 002's local rubber law (`rubber_normalize = False`) gives K = {local.fitted:.4g} and CoF errors "
         + ", ".join(_err(m, t["cof"]) for m, t in zip(local.model, table, strict=True))
-        + ", " + _within(_friction_errors(local, table), table)
+        + ", " + _within(_errors(local.model, table, "cof"), table)
         + ": the level is fitted, the fall with load is the model's (its pressure distribution). The normalised "
-        f"K N^(2/3) with K fitted ({norm.fitted:.4g}) is " + _within(_friction_errors(norm, table), table)
+        f"K N^(2/3) with K fitted ({norm.fitted:.4g}) is " + _within(_errors(norm.model, table, "cof"), table)
         + ", but that is only the quality of a one-parameter power law; the adhesive tau A with tau fitted "
-        f"({adh.fitted:.4g} Pa) is " + _within(_friction_errors(adh, table), table) + "."
+        f"({adh.fitted:.4g} Pa) is " + _within(_errors(adh.model, table, "cof"), table) + "."
     )
 
 
