@@ -143,10 +143,8 @@ def test_bad_input_is_rejected() -> None:
 
 
 def _diagonal_blocks(mesh: SurfaceMesh) -> np.ndarray:
-    k = (LAM * mesh.contact_mesh(np.arange(mesh.points.shape[0])).j_lambda
-         + MU * mesh.contact_mesh(np.arange(mesh.points.shape[0])).j_mu).toarray()  # fmt: skip
-    n = mesh.points.shape[0]
-    return np.array([k[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] for i in range(n)])
+    k = stiffness(mesh)[1]
+    return np.array([k[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] for i in range(mesh.points.shape[0])])
 
 
 def test_alternating_diagonals_make_every_interior_block_isotropic() -> None:
