@@ -164,7 +164,9 @@ def test_bag_matches_what_subscribers_received(session: dict[str, Any]) -> None:
     assert len(clouds) == round(SECONDS * 100) + 1  # after the first step, then every 10 ms to the last
     recorded_clouds = {t: bytes(m.data) for t, m in clouds}
     stamps = [stamp_ns(m) for m in live_clouds]
-    assert stamps == sorted(stamps) and len(live_clouds) >= len(clouds) - 5
+    # best effort too: a 21 kB cloud goes out in UDP fragments, and the writer keeps 10 (0.1 s) for resends,
+    # so a subscriber starved for longer loses a run (13 in a row once in CI); the bag has them all (above)
+    assert stamps == sorted(stamps) and len(live_clouds) >= 0.8 * len(clouds)
     assert all(recorded_clouds[stamp_ns(m)] == bytes(m.data) for m in live_clouds)
 
     # unstamped topics: the live values are one contiguous run of the recorded ones, missing at most
