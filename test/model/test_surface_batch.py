@@ -13,7 +13,7 @@ import scipy.sparse as sp
 
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
-from fingertip_sim.model.state import pack_state
+from fingertip_sim.model.state import Phase, pack_state
 from fingertip_sim.model.tiers import surface as sf
 from fingertip_sim.model.tiers.surface import SurfaceSolver
 from fingertip_sim.model.timeseries import press_slide_profile, stage_array
@@ -266,3 +266,87 @@ def test_k_u_carried_from_step_to_step_is_the_product_in_full() -> None:
     assert float(np.abs(st[sf.S_V, :n]).max()) > 0.0  # sliding: the carried product has been updated
     scale = float(np.abs(full).max())
     np.testing.assert_allclose(solver._ku[: 2 * n].reshape(n, 2), full, rtol=0.0, atol=1e-9 * scale)
+
+
+def system_arrays(solver: SurfaceSolver, n: int) -> dict[str, np.ndarray]:
+    """The kernel's system of the first n nodes (``_build_system``'s rows)."""
+    return {
+        "ncol": solver._ncol[:n].copy(), "ofd": solver._ofd[:, :n].copy(), "dg": solver._dg[:, :n].copy(),
+        "eig": solver._eig[:n].copy(), "cmap": solver._cmap[:, :n].copy(),
+    }  # fmt: skip
+
+
+def test_a_system_rebuilt_in_its_changed_rows_is_the_full_build() -> None:
+    """Pressing deeper and lifting partly off rebuilds only the rows whose membrane blocks changed and the new
+    ones; each contact set's system is still, bit for bit, the one a solver builds from nothing at that depth."""
+    grown = make(node_spacing=0.5e-3)
+    solver = grown.solver
+    assert isinstance(solver, SurfaceSolver)
+    for depth in (0.2e-3, 0.5e-3, 1e-3, 0.6e-3, 0.3e-3, 0.8e-3):
+        grown.run(np.array([[depth, 0.0, 0.0, 0.0, 0.0, 0.0]]), 1e-3)
+        fresh = make(node_spacing=0.5e-3)
+        fresh.run(np.array([[depth, 0.0, 0.0, 0.0, 0.0, 0.0]]), 1e-3)
+        ref = fresh.solver
+        assert isinstance(ref, SurfaceSolver)
+        n = grown.bundle.n_in_contact(depth)
+        assert n > 10
+        got, want = system_arrays(solver, n), system_arrays(ref, n)
+        for name in want:
+            np.testing.assert_array_equal(got[name], want[name], err_msg=f"{name} at depth {depth}")
+
+
+def test_each_block_knows_the_slot_of_its_transpose() -> None:
+    """``cmap[1]`` (from ``PrefixMembrane.tslot``): block (i, c) in slot j of row i has (c, i) in slot cmap[1, i, j]
+    of row c, in every contact set."""
+    ft = make(node_spacing=0.5e-3)
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    for depth in (0.3e-3, 1e-3):
+        ft.run(np.array([[depth, 0.0, 0.0, 0.0, 0.0, 0.0]]), 1e-3)
+        n = ft.bundle.n_in_contact(depth)
+        ncol, cmap = solver._ncol, solver._cmap
+        pairs = 0
+        for i in range(n):
+            for j in range(sf._WIDTH):
+                c = int(ncol[i, j])
+                if c != i:
+                    assert ncol[c, cmap[1, i, j]] == i
+                    pairs += 1
+        assert pairs > n
+
+
+def test_a_depth_change_within_one_contact_set_updates_the_normal_forces() -> None:
+    """The normal forces and limits are kept from step to step while the depth and the contact set stay; a new depth
+    with the same nodes in contact recomputes them (f_z = sum k_n (d - g) at each depth)."""
+    ft = make(node_spacing=0.5e-3)
+    b = ft.bundle
+    d1 = 1e-3
+    n = b.n_in_contact(d1)
+    gaps = np.sort(b.gap)
+    d2 = 0.5 * (d1 + float(gaps[n - 1]))  # between the last node's gap and d1: the same n
+    assert b.n_in_contact(d2) == n
+    o = b.order[:n]
+    for depth in (d1, d1, d2, d2, d1):
+        out = ft.run(np.array([[depth, 0.0, 0.0, 0.0, 0.0, 0.0]]), 1e-3)
+        expect = float(np.sum(b.k_normal[o] * (depth - b.gap[o])))
+        assert out.force[0, 2] == pytest.approx(expect, rel=1e-12)
+
+
+def test_a_reversal_in_gross_slip_starts_its_nodes_from_rest() -> None:
+    """At a reversal every node slides against its root's new motion; started from rest (they stick first) the
+    reversal step takes a few sweeps. From their old velocities it took ~100 on the bench hemisphere (949 nodes)."""
+    ft = make(node_spacing=0.25e-3, surface_tolerance=1e-3)
+    solver = ft.solver
+    assert isinstance(solver, SurfaceSolver)
+    stages = stage_array(
+        press_slide_profile(depth=D, dt=1e-3, press_time=0.02, speed=5e-3, slide_distance=2.5e-3, reverse_distance=2e-4)
+    )
+    vx = stages[:, 3]
+    turn = int(np.flatnonzero(vx < 0.0)[0])
+    before = ft.run(stages[:turn], 1e-3)
+    assert before.phase[-1] == int(Phase.GROSS_SLIP)
+    sweeps = []
+    for r in stages[turn : turn + 5]:
+        ft.run(r[None, :], 1e-3)
+        sweeps.append(solver.iterations)
+    assert max(sweeps) <= 5, sweeps

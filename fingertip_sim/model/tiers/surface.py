@@ -89,7 +89,7 @@ W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_GX, W_GY, W_SPEED, W_TANGENT, W_ROWS 
 S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_DROOT, S_OFFV, S_RHO, S_ROWS = range(12)
 # The kernel's scalars (``_advance``): settings, state carried between calls, and its sweep counts.
 C_DT, C_TOL, C_MAX_SWEEPS, C_RUBBER, C_DAMPED, C_ORIGIN_Z, C_THETA, C_FRESH, C_NSTATE = range(9)
-C_ITER, C_SWEEPS, C_CAPPED, C_KSCALE, C_ROWS = 9, 10, 11, 12, 13
+C_ITER, C_SWEEPS, C_CAPPED, C_KSCALE, C_DEPTH, C_CAPACITY, C_NENERGY, C_ROWS = 9, 10, 11, 12, 13, 14, 15, 16
 O_POS, O_FN, O_FRICTION, O_DISP = 0, 3, 4, 6
 T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC = 0, 3, 6, 7, 8, 9, 12
 # A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
@@ -325,16 +325,28 @@ class PrefixMembrane:
         self.ptr = np.zeros(n_all + 1, dtype=np.int32)
         np.cumsum(np.bincount(rows, minlength=n_all), out=self.ptr[1:])
         self.idx = np.ascontiguousarray(keys % n_all, dtype=np.int32)
+        # each off-diagonal block's transpose (c, r) as a slot of row c without its diagonal: the same in every
+        # contact set holding both (the columns of a row are sorted, and those below r < n are all kept)
+        cols = keys % n_all
+        self.tslot = np.ascontiguousarray(
+            np.searchsorted(keys, cols * n_all + rows) - self.ptr[cols] - (cols < rows), dtype=np.int32
+        )
         self.pos = np.ascontiguousarray(np.searchsorted(keys, a * n_all + b).reshape(el.shape[0], k, k))
         self.dpos = np.ascontiguousarray(np.searchsorted(keys, diag))
         self.elements = el
         self.kb = np.zeros((keys.size, 4))  # K_e blocks (xx, xy, yx, yy) of the assembled elements
         self.cb = np.zeros((keys.size, 4))
         self.count = 0  # elements assembled
+        self._unchanged = np.zeros(0, dtype=np.int64)
 
-    def assemble(self, n: int) -> None:
-        """Make kb, cb the membrane of the first n nodes."""
+    def assemble(self, n: int) -> IntArray:
+        """Make kb, cb the membrane of the first n nodes; returns the nodes whose block rows changed (those of
+        the elements added or removed: every other row holds the same sums, taken in the same order)."""
         e = int(np.searchsorted(self.top, n))  # elements whose largest node is < n
+        if e == self.count:
+            return self._unchanged
+        lo, hi = min(e, self.count), max(e, self.count)
+        changed = np.unique(self.elements[lo:hi])
         if e < self.count:
             self.kb[:] = 0.0
             self.cb[:] = 0.0
@@ -342,6 +354,7 @@ class PrefixMembrane:
         if e > self.count:
             _add_elements(self.count, e, self.elements, self.k_local, self.c_local, self.pos, self.kb, self.cb)
             self.count = e
+        return changed
 
 
 def _off_diagonal_scale(lame: tuple[float, float, float, float], dt: float) -> float:
@@ -459,12 +472,15 @@ class CoarseLevels:
             self.up_map[bo[lv - 1] : bo[lv]] = up_parts[lv - 1]
         self.blocks = nb_off
         self.total = total
+        # row n: how many aggregates of each level touch the first n nodes (column 0 unused), for every n
+        counts = np.arange(size + 1)
+        self._active = np.zeros((size + 1, self.levels + 1), dtype=np.int64)
+        for lv in range(1, self.levels + 1):
+            self._active[:, lv] = np.searchsorted(self.first[self.off[lv] : self.off[lv + 1]], counts)
 
     def active(self, n: int, out: npt.NDArray[np.int64]) -> None:
         """out[l] = how many level-l aggregates touch the first n nodes (l = 1..levels)."""
-        for lv in range(1, self.levels + 1):
-            f = self.first[self.off[lv] : self.off[lv + 1]]
-            out[lv] = int(np.searchsorted(f, n))
+        out[:] = self._active[n]
 
 
 @register("surface")
@@ -667,16 +683,19 @@ class SurfaceSolver:
                 self._levels = CoarseLevels(s.bundle.lattice_index()[s.bundle.order], mem.ptr, mem.idx)
                 self._coarse_buffers()
             lvs = self._levels
-            mem.assemble(n)
+            changed = mem.assemble(n)
+            if self._sys_key is None or self._sys_key[1] != dt:
+                rows = np.arange(n)
+            else:  # the rows of the last set that kept their blocks are still in place
+                n_old = self._sys_key[0]
+                rows = np.concatenate([changed[changed < min(n, n_old)], np.arange(n_old, n)])
             _build_system(
-                n, dt, self._nodes, s.friction.viscous, mem.ptr, mem.idx, mem.kb, mem.cb,
+                n, rows, dt, self._nodes, s.friction.viscous, mem.ptr, mem.idx, mem.tslot, mem.kb, mem.cb,
                 self._ncol, self._ofd, self._dg, self._eig, lvs.fine_map, self._cmap,
             )  # fmt: skip
             lvs.active(n, self._nact)
             # the cached level-1 blocks were summed from the last system's blocks: start again from no free node
-            self._hv[:] = 0.0
-            self._hd[lvs.total :] = 0.0
-            self._cfree[:] = False
+            _clear_coarse_cache(n, self._nact, lvs.off, lvs.ptr, self._hv, self._hd, self._cfree)
             self._sys_key = (n, dt)
             self._ctl[C_DT] = dt
             self._ctl[C_KSCALE] = _off_diagonal_scale(s.lame, dt)
@@ -1110,11 +1129,13 @@ def _eigen2(dxx: float, dxy: float, dyy: float) -> tuple[float, float, float, fl
 @njit(cache=True, nogil=True)
 def _build_system(
     n: int,
+    rows: IntArray,
     dt: float,
     nodes: FloatArray,
     viscous: float,
     bptr: npt.NDArray[np.int32],
     bidx: npt.NDArray[np.int32],
+    tslot: npt.NDArray[np.int32],
     kb: FloatArray,
     cb: FloatArray,
     ncol: npt.NDArray[np.int32],
@@ -1124,20 +1145,22 @@ def _build_system(
     fine_map: IntArray,
     cmap: IntArray,
 ) -> None:
-    """The system of the first n nodes from the membrane's blocks (``PrefixMembrane``), O(blocks of n rows).
+    """The system of the first n nodes from the membrane's blocks (``PrefixMembrane``), rebuilt in ``rows`` (all
+    n, or those whose blocks changed since the last set at the same dt, and the new ones), O(their blocks).
 
     Off-diagonal blocks of A = M + dt C + dt^2 K, K_e and C_e (``ofd[0..2]``, (n, _WIDTH, 4): (xx, xy, yx, yy)) in
     rows of a fixed width (``ncol``: the columns < n other than the row, sorted, padded with the row itself and
     zero blocks, so that every neighbour loop has the same length and unrolls), the diagonal blocks likewise
     (``dg[0..2]``; A's includes m_i + dt^2 k_t,i), and A's diagonal blocks plus the viscous friction's dt c A_i I
     decomposed (``eig``: e, d1, d2 as ``_eigen2``, then 1 / d1 and whether the block is isotropic).
-    ``cmap[0]``: each block's level-1 coarse block (``fine_map``), ``cmap[1]``: the slot of block (c, i) in row c.
+    ``cmap[0]``: each block's level-1 coarse block (``fine_map``), ``cmap[1]``: the slot of block (c, i) in row c
+    (``PrefixMembrane.tslot``).
     """
     mass = nodes[N_MASS]
     kt = nodes[N_KT]
     area = nodes[N_AREA]
     dt2 = dt * dt
-    for i in range(n):
+    for i in rows:
         m = 0
         for j in range(bptr[i], bptr[i + 1]):
             c = bidx[j]
@@ -1154,6 +1177,7 @@ def _build_system(
             else:
                 ncol[i, m] = c
                 cmap[0, i, m] = fine_map[j]
+                cmap[1, i, m] = tslot[j]
                 for q in range(4):
                     ofd[0, i, m, q] = dt * cb[j, q] + dt2 * kb[j, q]
                     ofd[1, i, m, q] = kb[j, q]
@@ -1167,16 +1191,7 @@ def _build_system(
                 ofd[0, i, k, q] = 0.0
                 ofd[1, i, k, q] = 0.0
                 ofd[2, i, k, q] = 0.0
-    for i in range(n):
-        for j in range(_WIDTH):
-            c = ncol[i, j]
-            if c == i:
-                continue
-            for q in range(_WIDTH):
-                if ncol[c, q] == i:
-                    cmap[1, i, j] = q
-                    break
-    for i in range(n):
+    for i in rows:
         cv = dt * viscous * area[i]
         ex, ey, d1, d2 = _eigen2(dg[0, i, 0] + cv, dg[0, i, 1], dg[0, i, 3] + cv)
         eig[i, 0] = ex
@@ -1395,6 +1410,27 @@ def _coarse_residual(a: int, ptr: IntArray, col: IntArray, hv: FloatArray, hd: F
         tx -= hv[j, 0] * x[c, 0] + hv[j, 1] * x[c, 1]
         ty -= hv[j, 2] * x[c, 0] + hv[j, 3] * x[c, 1]
     return tx, ty
+
+
+@njit(cache=True, nogil=True)
+def _clear_coarse_cache(
+    n: int, nact: IntArray, off: IntArray, ptr: IntArray, hv: FloatArray, hd: FloatArray, cfree: BoolArray
+) -> None:
+    """Empty the coarse correction's cache (``SurfaceSolver._coarse_buffers``) for a contact set of n nodes: the
+    blocks of every level's active rows (columns beyond them included: the smoother reads them) and their
+    diagonals. Rows beyond are left as they are; a larger set clears them before it reads them."""
+    na = hd.shape[0] // 2
+    for lv in range(1, off.shape[0] - 1):
+        a0 = off[lv]
+        a1 = off[lv] + nact[lv]
+        for j in range(ptr[a0], ptr[a1]):
+            for q in range(4):
+                hv[j, q] = 0.0
+        for a in range(a0, a1):
+            for q in range(4):
+                hd[na + a, q] = 0.0
+    for i in range(n):
+        cfree[i] = False
 
 
 @njit(cache=True, nogil=True)
@@ -1841,6 +1877,9 @@ def _prepare(
     dg: FloatArray,
     damped: bool,
     translated: bool,
+    same_load: bool,
+    capacity: float,
+    normal_energy: float,
     ku: FloatArray,
     st: FloatArray,
     stuck: BoolArray,
@@ -1855,7 +1894,9 @@ def _prepare(
     b = M v^n - dt K (p^n - r^{n+1}) + dt C r', with r' = (r^{n+1} - r^n) / dt (C r' only if ``damped``).
     ``translated``: same contact set and the roots only translated by dr since the last step, so that
     K (p^n - r^{n+1}) = ``ku`` - k_t dr (the membrane's K annihilates translations). Leaves
-    K (p^n - r^{n+1}) in ``ku``.
+    K (p^n - r^{n+1}) in ``ku``. ``same_load``: same contact set and depth as the last step, so its normal
+    forces and limits (in ``work``), ``capacity`` and ``normal_energy`` still hold (a slide at constant depth
+    recomputes none of them; the rubber law's are a power per node).
     """
     p = st[S_P]
     v = st[S_V]
@@ -1864,54 +1905,103 @@ def _prepare(
     root_prev = st[S_RPREV]
     root = st[S_ROOT]
     e0 = st[S_E0]
+    d_root = st[S_DROOT]
     x = nodes[N_X]
     y = nodes[N_Y]
     gap = nodes[N_GAP]
     area = nodes[N_AREA]
     kn = nodes[N_KN]
-    for i in range(n):
-        root[i, 0] = cth * x[i] - sth * y[i] + sx
-        root[i, 1] = sth * x[i] + cth * y[i] + sy
-    for i in range(n_prev, n):
-        p[i, 0] = root[i, 0]
-        p[i, 1] = root[i, 1]
-        anchor[i, 0] = root[i, 0]
-        anchor[i, 1] = root[i, 1]
-        root_prev[i, 0] = root[i, 0]
-        root_prev[i, 1] = root[i, 1]
-        v[i, 0] = 0.0
-        v[i, 1] = 0.0
-        stuck[i] = True
-    d_root = st[S_DROOT]
-    for i in range(n):
-        d_root[i, 0] = root[i, 0] - root_prev[i, 0]
-        d_root[i, 1] = root[i, 1] - root_prev[i, 1]
+    kt = nodes[N_KT]
+    mass = nodes[N_MASS]
     fn = work[W_FN]
     fs = work[W_FS]
     fk = work[W_FK]
-    normal_energy = 0.0
-    for i in range(n):
-        fn[i] = kn[i] * (depth - gap[i])
-        normal_energy += 0.5 * fn[i] * (depth - gap[i])  # f_n = k_n (d - g), without the division
-    friction_limits(fparams, fn[:n], area[:n], fs[:n], fk[:n])
     rubber = fparams[P_LAW] == RUBBER
-    gamma = fparams[P_GAMMA]
-    viscous = fparams[P_VISCOUS]
-    capacity = 0.0
-    load = 0.0
+    if not same_load:
+        normal_energy = 0.0
+        for i in range(n):
+            fn[i] = kn[i] * (depth - gap[i])
+            normal_energy += 0.5 * fn[i] * (depth - gap[i])  # f_n = k_n (d - g), without the division
+        friction_limits(fparams, fn[:n], area[:n], fs[:n], fk[:n])
+        gamma = fparams[P_GAMMA]
+        viscous = fparams[P_VISCOUS]
+        capacity = 0.0
+        load = 0.0
+        for i in range(n):
+            capacity += fs[i]
+            load += fn[i]
+            work[W_VISC, i] = viscous * area[i]
+            work[W_KC, i] = fs[i] / gamma if rubber else 0.0
+        # the solve's force scale: at least a percent of the normal load, so that a (nearly) frictionless
+        # contact, whose capacity vanishes, still has a tolerance the sweeps can reach
+        capacity = max(capacity, _MIN_CAPACITY * load)
     for i in range(n):
-        capacity += fs[i]
-        load += fn[i]
-        work[W_LIMIT, i] = fs[i] if stuck[i] else fk[i]
-        work[W_VISC, i] = viscous * area[i]
-        work[W_KC, i] = fs[i] / gamma if rubber else 0.0
-        e0[i, 0] = p[i, 0] - anchor[i, 0]
-        e0[i, 1] = p[i, 1] - anchor[i, 1]
-        if stuck[i] and not rubber:
+        rx = cth * x[i] - sth * y[i] + sx
+        ry = sth * x[i] + cth * y[i] + sy
+        root[i, 0] = rx
+        root[i, 1] = ry
+        if i >= n_prev:
+            p[i, 0] = rx
+            p[i, 1] = ry
+            anchor[i, 0] = rx
+            anchor[i, 1] = ry
+            root_prev[i, 0] = rx
+            root_prev[i, 1] = ry
             v[i, 0] = 0.0
             v[i, 1] = 0.0
-        v_old[i, 0] = v[i, 0]
-        v_old[i, 1] = v[i, 1]
+            stuck[i] = True
+        drx = rx - root_prev[i, 0]
+        dry = ry - root_prev[i, 1]
+        d_root[i, 0] = drx
+        d_root[i, 1] = dry
+        work[W_LIMIT, i] = fs[i] if stuck[i] else fk[i]
+        if rubber:
+            e0[i, 0] = p[i, 0] - anchor[i, 0]
+            e0[i, 1] = p[i, 1] - anchor[i, 1]
+        elif stuck[i]:
+            v[i, 0] = 0.0
+            v[i, 1] = 0.0
+        vx = v[i, 0]
+        vy = v[i, 1]
+        v_old[i, 0] = vx
+        v_old[i, 1] = vy
+        if vx * drx + vy * dry < 0.0:
+            # the warm start of a node sliding against its root's motion (the stage reversed) is rest: it
+            # sticks before it slides back (from its old velocity a reversal step of the bench scene took
+            # ~100 sweeps)
+            v[i, 0] = 0.0
+            v[i, 1] = 0.0
+        if translated:
+            ax = ku[2 * i] - kt[i] * drx
+            ay = ku[2 * i + 1] - kt[i] * dry
+            ku[2 * i] = ax
+            ku[2 * i + 1] = ay
+            b[2 * i] = mass[i] * vx - dt * ax
+            b[2 * i + 1] = mass[i] * vy - dt * ay
+    if not translated:
+        _full_rhs(n, dt, damped, nodes, ncol, ofd, dg, ku, st, b)
+    return capacity, normal_energy
+
+
+@njit(cache=True, nogil=True)
+def _full_rhs(
+    n: int,
+    dt: float,
+    damped: bool,
+    nodes: FloatArray,
+    ncol: npt.NDArray[np.int32],
+    ofd: FloatArray,
+    dg: FloatArray,
+    ku: FloatArray,
+    st: FloatArray,
+    b: FloatArray,
+) -> None:
+    """``_prepare``'s K (p^n - r^{n+1}) into ``ku`` and the right-hand side b from the blocks (a new contact set,
+    a rotated base, or the periodic refresh of the carried ``ku``)."""
+    p = st[S_P]
+    v_old = st[S_VOLD]
+    root_prev = st[S_RPREV]
+    root = st[S_ROOT]
     kt = nodes[N_KT]
     mass = nodes[N_MASS]
     kd = dg[1]
@@ -1919,24 +2009,20 @@ def _prepare(
     ko = ofd[1]
     co = ofd[2]
     for i in range(n):
-        if translated:
-            ax = ku[2 * i] - kt[i] * (root[i, 0] - root_prev[i, 0])
-            ay = ku[2 * i + 1] - kt[i] * (root[i, 1] - root_prev[i, 1])
-        else:
-            ux = p[i, 0] - root[i, 0]
-            uy = p[i, 1] - root[i, 1]
-            ax = kt[i] * ux + kd[i, 0] * ux + kd[i, 1] * uy
-            ay = kt[i] * uy + kd[i, 2] * ux + kd[i, 3] * uy
-            for j in range(_WIDTH):
-                c = ncol[i, j]
-                ux = p[c, 0] - root[c, 0]
-                uy = p[c, 1] - root[c, 1]
-                ax += ko[i, j, 0] * ux + ko[i, j, 1] * uy
-                ay += ko[i, j, 2] * ux + ko[i, j, 3] * uy
+        ux = p[i, 0] - root[i, 0]
+        uy = p[i, 1] - root[i, 1]
+        ax = kt[i] * ux + kd[i, 0] * ux + kd[i, 1] * uy
+        ay = kt[i] * uy + kd[i, 2] * ux + kd[i, 3] * uy
+        for j in range(_WIDTH):
+            c = ncol[i, j]
+            ux = p[c, 0] - root[c, 0]
+            uy = p[c, 1] - root[c, 1]
+            ax += ko[i, j, 0] * ux + ko[i, j, 1] * uy
+            ay += ko[i, j, 2] * ux + ko[i, j, 3] * uy
         ku[2 * i] = ax
         ku[2 * i + 1] = ay
-        bx = mass[i] * v[i, 0] - dt * ax
-        by = mass[i] * v[i, 1] - dt * ay
+        bx = mass[i] * v_old[i, 0] - dt * ax
+        by = mass[i] * v_old[i, 1] - dt * ay
         if damped:  # + dt C (r^{n+1} - r^n) / dt
             dx = root[i, 0] - root_prev[i, 0]
             dy = root[i, 1] - root_prev[i, 1]
@@ -1950,9 +2036,6 @@ def _prepare(
                 by += co[i, j, 2] * dx + co[i, j, 3] * dy
         b[2 * i] = bx
         b[2 * i + 1] = by
-    # the solve's force scale: at least a percent of the normal load, so that a (nearly) frictionless
-    # contact, whose capacity vanishes, still has a tolerance the sweeps can reach
-    return max(capacity, _MIN_CAPACITY * load), normal_energy
 
 
 @njit(cache=True, nogil=True)
@@ -2172,10 +2255,14 @@ def _advance(
         fresh = int(ctl[C_FRESH]) + 1
         ctl[C_FRESH] = fresh % 1024
         same = n_prev == n and n_state == n and theta == ctl[C_THETA] and fresh % 1024 != 0
+        same_load = n_state == n and depth == ctl[C_DEPTH]
         capacity, normal_energy = _prepare(
             n, n_prev, depth, sx, sy, cth, sth, dt, nodes, fparams, ncol, ofd, dg, damped and not same, same,
-            ku, st, stuck, work, b,
+            same_load, ctl[C_CAPACITY], ctl[C_NENERGY], ku, st, stuck, work, b,
         )  # fmt: skip
+        ctl[C_DEPTH] = depth
+        ctl[C_CAPACITY] = capacity
+        ctl[C_NENERGY] = normal_energy
         ctl[C_THETA] = theta
         sweeps = gauss_seidel(
             ncol, ofd[0], dg[0], eig, b[:two_n], v, work[W_LIMIT, :n], work[W_FK, :n], work[W_VISC, :n],
