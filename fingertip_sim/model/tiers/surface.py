@@ -74,6 +74,9 @@ from fingertip_sim.model.surface import ContactMesh, SurfaceMesh, plane_stress_l
 from fingertip_sim.model.tiers import classify_phase, moment_origin, register
 
 IntArray = npt.NDArray[np.int64]
+# The neighbour columns of the system's rows and of the coarse levels' blocks: unsigned, so that numba indexes with
+# them without the wraparound test it gives a signed index (four instructions per neighbour in a sweep)
+NodeIndex = npt.NDArray[np.uint32]
 
 _MAX_ACTIVE_SET_ITERATIONS = 100
 _FORCE_TOL = 1e-6
@@ -464,7 +467,7 @@ class CoarseLevels:
                 map_r = aggs[lv][firsts[lv - 1]]
         assert prev_keys is not None
         self.ptr = np.ascontiguousarray(np.concatenate([*ptr_parts, [nb_off]]), dtype=np.int64)
-        self.col = np.ascontiguousarray(np.concatenate(col_parts), dtype=np.int64)
+        self.col = np.ascontiguousarray(np.concatenate(col_parts), dtype=np.uint32)
         self.up_map = np.full(nb_off, 0, dtype=np.int64)
         lvl_blocks = [p.size for p in col_parts]
         bo = np.concatenate([[0], np.cumsum(lvl_blocks)])
@@ -542,7 +545,7 @@ class SurfaceSolver:
         # The system of the current contact set and dt (``_build_system``): A, K, C off-diagonal blocks in
         # fixed-width rows of the first n nodes, their diagonal blocks, and A's (+ dt c I) eigen-decomposition.
         self._sys_key: tuple[int, float] | None = None
-        self._ncol = np.zeros((size, _WIDTH), dtype=np.int32)
+        self._ncol = np.zeros((size, _WIDTH), dtype=np.uint32)
         self._ofd = np.zeros((3, size, _WIDTH, 4))
         self._dg = np.zeros((3, size, 4))
         self._eig = np.zeros((size, 6))  # per node: e, d1, d2 of A's block (+ dt c I), 1 / d1, isotropic
@@ -1138,7 +1141,7 @@ def _build_system(
     tslot: npt.NDArray[np.int32],
     kb: FloatArray,
     cb: FloatArray,
-    ncol: npt.NDArray[np.int32],
+    ncol: NodeIndex,
     ofd: FloatArray,
     dg: FloatArray,
     eig: FloatArray,
@@ -1249,7 +1252,7 @@ def _slide(eig: FloatArray, i: int, rx: float, ry: float, w: float, guess: float
 
 @njit(cache=True, nogil=True)
 def _sweep(
-    ncol: npt.NDArray[np.int32],
+    ncol: NodeIndex,
     oa: FloatArray,
     diag: FloatArray,
     eig: FloatArray,
@@ -1274,6 +1277,12 @@ def _sweep(
     neighbours as they were, so what is left is sum_{j > i} A_ij dv_j, the later updates of its neighbours,
     scattered as they happen (A_ij = A_ji^T). offv + rho is A_off v at the sweep's end."""
     n = v.shape[0]
+    # flat views: a neighbour's entries at constant offsets from its index (the 2-d ones multiply by a run-time
+    # stride and spill the eight column offsets to the stack). With the unsigned columns: 47.6 -> 43.1 us per
+    # sweep of the bench hemisphere (949 nodes, sliding)
+    vf = v.reshape(2 * n)
+    rf = rho.reshape(2 * n)
+    oaf = oa.reshape(oa.shape[0] * _WIDTH * 4)
     change = 0.0
     moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
     for i in range(n):
@@ -1285,14 +1294,16 @@ def _sweep(
         sx = 0.0
         sy = 0.0
         if moving > 0:
+            row = 4 * _WIDTH * i
             for j in range(_WIDTH):
                 c = ncol[i, j]
                 if c == i:
                     break  # the padding
-                ux = v[c, 0]
-                uy = v[c, 1]
-                sx += oa[i, j, 0] * ux + oa[i, j, 1] * uy
-                sy += oa[i, j, 2] * ux + oa[i, j, 3] * uy
+                ux = vf[2 * c]
+                uy = vf[2 * c + 1]
+                o = row + 4 * j
+                sx += oaf[o] * ux + oaf[o + 1] * uy
+                sy += oaf[o + 2] * ux + oaf[o + 3] * uy
         offv[i, 0] = sx
         offv[i, 1] = sy
         tx = b[2 * i] - sx
@@ -1369,11 +1380,13 @@ def _sweep(
             change += math.sqrt((dxx * ddx + dxy * ddy) ** 2 + (dxy * ddx + dyy * ddy) ** 2)
             v[i, 0] = nx
             v[i, 1] = ny
+            row = 4 * _WIDTH * i
             for j in range(_WIDTH):
                 c = ncol[i, j]
                 if c < i:  # (padding has c == i)
-                    rho[c, 0] += oa[i, j, 0] * ddx + oa[i, j, 2] * ddy
-                    rho[c, 1] += oa[i, j, 1] * ddx + oa[i, j, 3] * ddy
+                    o = row + 4 * j
+                    rf[2 * c] += oaf[o] * ddx + oaf[o + 2] * ddy
+                    rf[2 * c + 1] += oaf[o + 1] * ddx + oaf[o + 3] * ddy
         friction[i, 0] = fx
         friction[i, 1] = fy
         stuck[i] = st
@@ -1381,10 +1394,11 @@ def _sweep(
 
 
 @njit(cache=True, nogil=True)
-def _coarse_smooth(lv: int, sweeps: int, off: IntArray, nact: IntArray, ptr: IntArray, col: IntArray,
+def _coarse_smooth(lv: int, sweeps: int, off: IntArray, nact: IntArray, ptr: IntArray, col: NodeIndex,
                    hv: FloatArray, hd: FloatArray, r: FloatArray, x: FloatArray) -> None:  # fmt: skip
     """Block Gauss-Seidel sweeps on level lv's Galerkin system hd/hv x = r (aggregates without slipping nodes,
     whose diagonal is zero, keep x = 0)."""
+    xf = x.reshape(2 * x.shape[0])  # flat, as in _sweep
     for _ in range(sweeps):
         for a in range(off[lv], off[lv] + nact[lv]):
             det = hd[a, 0] * hd[a, 3] - hd[a, 1] * hd[a, 2]
@@ -1394,21 +1408,26 @@ def _coarse_smooth(lv: int, sweeps: int, off: IntArray, nact: IntArray, ptr: Int
             ty = r[a, 1]
             for j in range(ptr[a], ptr[a + 1]):
                 c = col[j]
-                tx -= hv[j, 0] * x[c, 0] + hv[j, 1] * x[c, 1]
-                ty -= hv[j, 2] * x[c, 0] + hv[j, 3] * x[c, 1]
-            x[a, 0] = (hd[a, 3] * tx - hd[a, 1] * ty) / det
-            x[a, 1] = (hd[a, 0] * ty - hd[a, 2] * tx) / det
+                ux = xf[2 * c]
+                uy = xf[2 * c + 1]
+                tx -= hv[j, 0] * ux + hv[j, 1] * uy
+                ty -= hv[j, 2] * ux + hv[j, 3] * uy
+            inv = 1.0 / det
+            x[a, 0] = (hd[a, 3] * tx - hd[a, 1] * ty) * inv
+            x[a, 1] = (hd[a, 0] * ty - hd[a, 2] * tx) * inv
 
 
 @njit(cache=True, nogil=True)
-def _coarse_residual(a: int, ptr: IntArray, col: IntArray, hv: FloatArray, hd: FloatArray, r: FloatArray,
+def _coarse_residual(a: int, ptr: IntArray, col: NodeIndex, hv: FloatArray, hd: FloatArray, r: FloatArray,
                      x: FloatArray) -> tuple[float, float]:  # fmt: skip
     tx = r[a, 0] - hd[a, 0] * x[a, 0] - hd[a, 1] * x[a, 1]
     ty = r[a, 1] - hd[a, 2] * x[a, 0] - hd[a, 3] * x[a, 1]
     for j in range(ptr[a], ptr[a + 1]):
         c = col[j]
-        tx -= hv[j, 0] * x[c, 0] + hv[j, 1] * x[c, 1]
-        ty -= hv[j, 2] * x[c, 0] + hv[j, 3] * x[c, 1]
+        ux = x[c, 0]
+        uy = x[c, 1]
+        tx -= hv[j, 0] * ux + hv[j, 1] * uy
+        ty -= hv[j, 2] * ux + hv[j, 3] * uy
     return tx, ty
 
 
@@ -1457,7 +1476,7 @@ def _lift(
 
 @njit(cache=True, nogil=True)
 def _coarse_correct(
-    ncol: npt.NDArray[np.int32],
+    ncol: NodeIndex,
     oa: FloatArray,
     diag: FloatArray,
     cmap: IntArray,
@@ -1471,7 +1490,7 @@ def _coarse_correct(
     off: IntArray,
     nact: IntArray,
     ptr: IntArray,
-    col: IntArray,
+    col: NodeIndex,
     up_map: IntArray,
     parent: IntArray,
     hv: FloatArray,
@@ -1657,7 +1676,7 @@ def _dissipates(
 
 @njit(cache=True, nogil=True)
 def gauss_seidel(
-    ncol: npt.NDArray[np.int32],
+    ncol: NodeIndex,
     oa: FloatArray,
     diag: FloatArray,
     eig: FloatArray,
@@ -1682,7 +1701,7 @@ def gauss_seidel(
     off: IntArray,
     nact: IntArray,
     cl_ptr: IntArray,
-    cl_col: IntArray,
+    cl_col: NodeIndex,
     up_map: IntArray,
     parent: IntArray,
     hv: FloatArray,
@@ -1872,7 +1891,7 @@ def _prepare(
     dt: float,
     nodes: FloatArray,
     fparams: FloatArray,
-    ncol: npt.NDArray[np.int32],
+    ncol: NodeIndex,
     ofd: FloatArray,
     dg: FloatArray,
     damped: bool,
@@ -1989,7 +2008,7 @@ def _full_rhs(
     dt: float,
     damped: bool,
     nodes: FloatArray,
-    ncol: npt.NDArray[np.int32],
+    ncol: NodeIndex,
     ofd: FloatArray,
     dg: FloatArray,
     ku: FloatArray,
@@ -2047,7 +2066,7 @@ def _finish(
     dt: float,
     rubber: bool,
     nodes: FloatArray,
-    ncol: npt.NDArray[np.int32],
+    ncol: NodeIndex,
     ofd: FloatArray,
     dg: FloatArray,
     st: FloatArray,
@@ -2087,11 +2106,9 @@ def _finish(
     n_stick = 0
     energy = normal_energy
     i_x = i_y = kinetic = 0.0
-    moving = False
     for i in range(n):
         vx = v[i, 0]
         vy = v[i, 1]
-        moving = moving or vx != 0.0 or vy != 0.0
         px = p[i, 0] + dt * vx
         py = p[i, 1] + dt * vy
         p[i, 0] = px
@@ -2122,10 +2139,11 @@ def _finish(
             row[O_FRICTION + 1] = fy
             row[O_DISP] = px - root[i, 0]
             row[O_DISP + 1] = py - root[i, 1]
-        contact_area += area[i]
-        if stuck[i]:
-            stick_area += area[i]
-            n_stick += 1
+        a_i = area[i]
+        contact_area += a_i
+        held = stuck[i]
+        stick_area += a_i if held else 0.0
+        n_stick += 1 if held else 0
         f_x += fx
         f_y += fy
         f_z += f_n
@@ -2138,8 +2156,8 @@ def _finish(
         i_x += m * (vx - v_old[i, 0])
         i_y += m * (vy - v_old[i, 1])
         kinetic += 0.5 * m * (vx * vx + vy * vy)
-    # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (nothing to add while no node moves), and the
-    # cantilevers' and membrane's energy 1/2 u^T K u from it
+    # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (a contact at rest adds zeros), and the cantilevers' and
+    # membrane's energy 1/2 u^T K u from it
     kt = nodes[N_KT]
     kd = dg[1]
     ko = ofd[1]
@@ -2147,25 +2165,22 @@ def _finish(
     rho = st[S_RHO]
     off_scale = dt * k_scale
     for i in range(n):
-        kx = ku[2 * i]
-        ky = ku[2 * i + 1]
-        if moving:
-            vx = dt * v[i, 0]
-            vy = dt * v[i, 1]
-            kx += kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
-            ky += kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
-            if k_scale > 0.0:
-                kx += off_scale * (offv[i, 0] + rho[i, 0])
-                ky += off_scale * (offv[i, 1] + rho[i, 1])
-            else:
-                for j in range(_WIDTH):
-                    c = ncol[i, j]
-                    ux = dt * v[c, 0]
-                    uy = dt * v[c, 1]
-                    kx += ko[i, j, 0] * ux + ko[i, j, 1] * uy
-                    ky += ko[i, j, 2] * ux + ko[i, j, 3] * uy
-            ku[2 * i] = kx
-            ku[2 * i + 1] = ky
+        vx = dt * v[i, 0]
+        vy = dt * v[i, 1]
+        kx = ku[2 * i] + kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
+        ky = ku[2 * i + 1] + kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
+        if k_scale > 0.0:
+            kx += off_scale * (offv[i, 0] + rho[i, 0])
+            ky += off_scale * (offv[i, 1] + rho[i, 1])
+        else:
+            for j in range(_WIDTH):
+                c = ncol[i, j]
+                ux = dt * v[c, 0]
+                uy = dt * v[c, 1]
+                kx += ko[i, j, 0] * ux + ko[i, j, 1] * uy
+                ky += ko[i, j, 2] * ux + ko[i, j, 3] * uy
+        ku[2 * i] = kx
+        ku[2 * i + 1] = ky
         energy += 0.5 * ((p[i, 0] - root[i, 0]) * kx + (p[i, 1] - root[i, 1]) * ky)
     totals[T_FORCE] = f_x
     totals[T_FORCE + 1] = f_y
@@ -2191,7 +2206,7 @@ def _advance(
     ctl: FloatArray,
     nodes: FloatArray,
     fparams: FloatArray,
-    ncol: npt.NDArray[np.int32],
+    ncol: NodeIndex,
     ofd: FloatArray,
     dg: FloatArray,
     eig: FloatArray,
@@ -2209,7 +2224,7 @@ def _advance(
     off: IntArray,
     nact: IntArray,
     cl_ptr: IntArray,
-    cl_col: IntArray,
+    cl_col: NodeIndex,
     up_map: IntArray,
     parent: IntArray,
     hv: FloatArray,
