@@ -30,3 +30,12 @@ def test_relative_l2_interpolates_onto_reference_grid() -> None:
     t = np.linspace(0.0, 1.0, 11)
     assert tradeoff.relative_l2(t, 2.0 * t, t_ref, 2.0 * t_ref) < 1e-12
     assert abs(tradeoff.relative_l2(t, 1.1 * t, t_ref, t_ref) - 0.1) < 1e-12
+
+
+def test_bench_quick_shows_the_surface_tolerance_trade(tmp_path: Path) -> None:
+    """The surface tier's rows name their solve tolerance; the target row is the tier at its default."""
+    assert main(["bench", "--quick", "--tiers", "surface", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "RESULTS.md").read_text()
+    assert "| surface | 1 | 0.001 | 0.0001 |" in text and "| surface | 0.5 | 0.001 | 0.001 (default) |" in text
+    assert "tol=1e-06" in text  # the reference is solved tighter than any variant
+    assert "`surface` at `surface_tolerance` 0.001" in text

@@ -43,16 +43,23 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+# The surface tier's solve tolerance: its default, and tighter ones at the default mesh and step.
+SURFACE_TOLERANCES = (1e-4, 1e-5)
+
+
 def variants(tier: str, quick: bool) -> list[tradeoff.Variant]:
+    tolerances = SURFACE_TOLERANCES[:1] if quick else SURFACE_TOLERANCES
     if quick:
-        return [tradeoff.Variant(tier, h, 1e-3) for h in (1.0e-3, 0.5e-3)]
+        out = [tradeoff.Variant(tier, h, 1e-3) for h in (1.0e-3, 0.5e-3)]
+        return out + ([tradeoff.Variant(tier, 1.0e-3, 1e-3, t) for t in tolerances] if tier == "surface" else [])
     spacings: tuple[float, ...] = (0.5e-3, 0.35e-3, 0.25e-3, 0.18e-3)
     dts: tuple[float, ...] = (1e-2, 1e-3, 1e-4)
     if tier == "lumped":
         spacings = (0.25e-3,)
     if tier in COST_ONLY:
         spacings, dts = (1.0e-3, 0.5e-3, 0.25e-3), (1e-3,)
-    return [tradeoff.Variant(tier, h, dt) for h in spacings for dt in dts]
+    out = [tradeoff.Variant(tier, h, dt) for h in spacings for dt in dts]
+    return out + ([tradeoff.Variant(tier, 0.25e-3, 1e-3, t) for t in tolerances] if tier == "surface" else [])
 
 
 def render(args: argparse.Namespace) -> int:
@@ -77,9 +84,12 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     started = time.time()
     tradeoff.warm_up(tiers)
-    reference = tradeoff.Variant("surface", 0.5e-3 if args.quick else 0.15e-3, 1e-3 if args.quick else 1e-4)
+    # the finest mesh and step, solved to a tolerance tighter than any variant's
+    reference = tradeoff.Variant(
+        "surface", 0.5e-3 if args.quick else 0.15e-3, 1e-3 if args.quick else 1e-4, 1e-6 if args.quick else 1e-5
+    )
     if "surface" not in tiers:
-        reference = dataclasses.replace(reference, tier=tiers[-1])
+        reference = dataclasses.replace(reference, tier=tiers[-1], tolerance=None)
     full_tiers = [t for t in tiers if t not in COST_ONLY]
     sampled_tiers = [t for t in tiers if t in COST_ONLY]
     measurements: list[tradeoff.Measurement] = []
@@ -95,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         for tier in sampled_tiers:
             for v in variants(tier, args.quick):
                 print(f"  {scene.name}: {v.label} (cost sample)", flush=True)
-                config = scene.config(tier=tier, node_spacing=v.node_spacing)
+                config = scene.config(**v.settings)
                 step_us, n = tradeoff.sample_step_cost(config, v.dt, steps=COST_ONLY[tier])
                 measurements.append(tradeoff.Measurement.cost_only(scene.name, v, n, COST_ONLY[tier], step_us))
     spacings = (1.0e-3, 0.5e-3) if args.quick else tradeoff.SCALING_SPACINGS
@@ -125,11 +135,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+DEFAULT_TOLERANCE = FingertipConfig().surface_tolerance
+
+
+def tolerance_cell(v: tradeoff.Variant) -> str:
+    if v.tier != "surface":
+        return "-"
+    return f"{v.tolerance:g}" if v.tolerance is not None else f"{DEFAULT_TOLERANCE:g} (default)"
+
+
 def preset_of(m: tradeoff.Measurement) -> str:
     names = [
         name
         for name, p in PRESETS.items()
         if p.tier == m.variant.tier
+        and m.variant.tolerance is None
         and math.isclose(p.node_spacing, m.variant.node_spacing)
         and math.isclose(p.dt, m.variant.dt)
     ]
@@ -166,6 +186,7 @@ def write_results(
                 m.variant.tier,
                 m.variant.node_spacing * 1e3,
                 m.variant.dt,
+                tolerance_cell(m.variant),
                 m.n_contact,
                 m.step_us,
                 m.wall_per_sim_s,
@@ -184,6 +205,7 @@ def write_results(
                     "tier",
                     "spacing [mm]",
                     "dt [s]",
+                    "surface tolerance",
                     "contact nodes",
                     "us/step",
                     "wall s / sim s",
@@ -204,10 +226,15 @@ def write_results(
     trows = []
     for m in ms:
         v = m.variant
-        if m.scene == "hemisphere" and v.dt == 1e-3 and math.isclose(v.node_spacing, 0.25e-3) and v.tier in target:
+        at_default = v.dt == 1e-3 and math.isclose(v.node_spacing, 0.25e-3) and v.tolerance is None
+        if m.scene == "hemisphere" and at_default and v.tier in target:
             rt = 1.0 / m.wall_per_sim_s
             trows.append([v.tier, m.n_contact, rt, target[v.tier], "met" if rt >= target[v.tier] else "MISSED"])
     lines.append(markdown_table(["tier", "contact nodes", "x real time", "target", ""], trows))
+    lines.append(
+        f"\nEach tier at its defaults (`surface` at `surface_tolerance` {DEFAULT_TOLERANCE:g}; its rows at the "
+        "tighter tolerances are in the table above).\n"
+    )
     hemi = [m for m in ms if m.scene == "hemisphere" and m.variant.dt == 1e-3]
     if hemi:
         lines.append(

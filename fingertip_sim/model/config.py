@@ -122,7 +122,7 @@ class FingertipConfig:
         "the active-set LU reference", choices=("gauss_seidel", "active_set"),
     )
     surface_tolerance: float = spec(
-        1.0e-4, unit="", description="surface tier (gauss_seidel): stop when a sweep moves the nodes by less than "
+        1.0e-3, unit="", description="surface tier (gauss_seidel): stop when a sweep moves the nodes by less than "
         "this fraction of the contact's friction capacity (sum of static limits, at least 1 % of the normal load)",
         low=0.0, high=1.0, low_open=True,
     )

@@ -51,10 +51,20 @@ class Variant:
     tier: str
     node_spacing: float  # [m]
     dt: float  # [s]
+    tolerance: float | None = None  # the surface tier's surface_tolerance (None: its default)
 
     @property
     def label(self) -> str:
-        return f"{self.tier} h={self.node_spacing * 1e3:.3g}mm dt={self.dt:g}s"
+        tol = "" if self.tolerance is None else f" tol={self.tolerance:g}"
+        return f"{self.tier} h={self.node_spacing * 1e3:.3g}mm dt={self.dt:g}s{tol}"
+
+    @property
+    def settings(self) -> dict[str, object]:
+        """The config fields this variant sets."""
+        out: dict[str, object] = {"tier": self.tier, "node_spacing": self.node_spacing}
+        if self.tolerance is not None:
+            out["surface_tolerance"] = self.tolerance
+        return out
 
 
 @dataclasses.dataclass
@@ -124,7 +134,7 @@ def run_variant(
         reverse_distance=reverse,
     )
     stages = stage_array(profile)
-    config = scene.config(tier=variant.tier, node_spacing=variant.node_spacing)
+    config = scene.config(**variant.settings)
     walls: list[float] = []
     ts: TimeSeries | None = None
     while len(walls) < repeats or (repeats > 1 and sum(walls) < MIN_TIMED and len(walls) < MAX_REPEATS):

@@ -247,15 +247,19 @@ def test_without_the_membrane_it_reports_what_the_bundle_reports() -> None:
 
 
 @pytest.mark.parametrize("law", ["coulomb", "rubber"])
-def test_gauss_seidel_agrees_with_the_active_set_reference(law: str) -> None:
+@pytest.mark.parametrize("tolerance", [1e-4, None])
+def test_gauss_seidel_agrees_with_the_active_set_reference(law: str, tolerance: float | None) -> None:
     """The default solver against the exact active-set one: same friction curve and stick ratio through stick,
-    partial slip (mu_s > mu_k, so nodes also drop from static to kinetic) and gross slip. Measured at the
-    default tolerance: RMS 1e-4 (coulomb) and 2e-5 (rubber) of the peak force; the largest difference is a
-    node's static-to-kinetic drop moved by one step (1.9e-3, one node = 1/61 of the stick ratio)."""
+    partial slip (mu_s > mu_k, so nodes also drop from static to kinetic) and gross slip. Measured at tolerance
+    1e-4: RMS 1.7e-5 and 1.6e-5 (coulomb, rubber) of the peak force, largest 8e-5, the stick ratios equal; at the
+    default 1e-3: RMS 3.2e-4 and 1.2e-4, largest 3.6e-3 and 5.3e-4, and a ring's two nodes drop from static to
+    kinetic one step early (2/61 of the stick ratio in that step)."""
     xs = np.arange(1, 601 if law == "rubber" else 401) * V * 1e-3
 
+    settings = {} if tolerance is None else {"surface_tolerance": tolerance}
+
     def curve(solver: str) -> np.ndarray:
-        ft = make(friction_law=law, surface_solver=solver)
+        ft = make(friction_law=law, surface_solver=solver, **settings)
         press(ft)
         return np.array([[-s.force[0], s.stick_ratio] for s in run(ft, xs, 1e-3)])
 
@@ -263,10 +267,11 @@ def test_gauss_seidel_agrees_with_the_active_set_reference(law: str) -> None:
     assert np.any((ref[:, 1] > 0.0) & (ref[:, 1] < 1.0)) and ref[-1, 1] == 0.0
     top = float(ref[:, 0].max())
     err = np.abs(fast[:, 0] - ref[:, 0]) / top
-    assert np.sqrt(np.mean(err**2)) < 5e-4
-    assert np.max(err) < 5e-3
-    assert np.max(np.abs(fast[:, 1] - ref[:, 1])) <= 1.5 / 61  # at most one node's area
-    assert np.mean(np.abs(fast[:, 1] - ref[:, 1])) < 1e-3
+    tight = tolerance is not None
+    assert np.sqrt(np.mean(err**2)) < (5e-5 if tight else 5e-4)
+    assert np.max(err) < (5e-4 if tight else 5e-3)
+    assert np.max(np.abs(fast[:, 1] - ref[:, 1])) <= (0.5 if tight else 2.5) / 61  # nodes' area
+    assert np.mean(np.abs(fast[:, 1] - ref[:, 1])) < (1e-5 if tight else 1e-3)
 
 
 def test_sweep_cap_is_counted_and_the_law_still_holds() -> None:
