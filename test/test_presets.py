@@ -27,12 +27,12 @@ def test_preset_files_match_the_module() -> None:
 def test_presets_are_on_the_committed_pareto_front() -> None:
     raw = json.loads((ROOT / "bench" / "results.json").read_text())
     rows = [m for m in raw["measurements"] if m["scene"] == "hemisphere"]
-    front = {
-        rows[i]["variant"]["tier"] + str(rows[i]["variant"]["node_spacing"]) + str(rows[i]["variant"]["dt"])
-        for i in tradeoff.pareto_front([(m["wall_per_sim_s"], m["friction_error"]) for m in rows])
-    }
-    for p in PRESETS.values():
-        assert p.tier + str(p.node_spacing) + str(p.dt) in front
-    balanced = next(m for m in rows if m["variant"] == {"tier": "surface", "node_spacing": 0.5e-3, "dt": 1e-3})
+    on_front = tradeoff.pareto_front([(m["wall_per_sim_s"], m["friction_error"]) for m in rows])
+    front = {(v["tier"], v["node_spacing"], v["dt"], v["tolerance"]) for v in (rows[i]["variant"] for i in on_front)}
+    for p in PRESETS.values():  # at the tier's default solve tolerance
+        assert (p.tier, p.node_spacing, p.dt, None) in front
+    balanced = next(
+        m for m in rows if m["variant"] == {"tier": "surface", "node_spacing": 0.5e-3, "dt": 1e-3, "tolerance": None}
+    )
     assert balanced["friction_error"] < 0.02  # issue 4: balanced within 2 % of the reference
     assert not math.isnan(balanced["wall_per_sim_s"])

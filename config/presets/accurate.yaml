@@ -1,4 +1,4 @@
-# Speed-accuracy preset 'accurate' (fingertip_sim/model/presets.py, chosen from bench/RESULTS.md): the default mesh: friction curve within 0.07 % of the reference, ~5x real time.
+# Speed-accuracy preset 'accurate' (fingertip_sim/model/presets.py, chosen from bench/RESULTS.md): the default mesh: friction curve within 0.07 % of the reference, ~10x real time.
 #   ros2 run fingertip_sim fingertip_node --ros-args --params-file config/presets/accurate.yaml
 fingertip_node:
   ros__parameters:

@@ -108,7 +108,9 @@ def run(args: argparse.Namespace) -> int:
         )
         + ".\n\n## Convergence as dt shrinks\n\n",
         "RMS difference of the friction curve between successive dt halvings (2, 1, 0.5, 0.25 ms) [N]; "
-        "shrinking differences mean the tier converges. An explicit tier's sub-step is set by its stability bound, "
+        "shrinking differences mean the tier converges. A tier that stops its per-step solve at a tolerance "
+        "converges down to that tolerance's error and levels off there (`surface` at its default tolerance against "
+        "`surface[surface_tolerance=1e-6]`). An explicit tier's sub-step is set by its stability bound, "
         "not by dt (dt only sets how often it reports), and a budgeted tier runs a shorter window "
         f"({stability.BUDGET_WINDOW:g} s: the press and {(stability.BUDGET_WINDOW - 0.02) * 5:g} mm of slide) on its "
         "bench mesh.\n\n",

@@ -23,10 +23,10 @@ PRESETS: dict[str, Preset] = {
         "bundle", 0.5e-3, 1e-3, "per-node stick/slip at ~400x real time; independent cantilevers, no surface coupling"
     ),
     "balanced": Preset(
-        "surface", 0.5e-3, 1e-3, "the full model at ~24x real time, friction curve within 0.7 % of the reference"
+        "surface", 0.5e-3, 1e-3, "the full model at ~40x real time, friction curve within 0.7 % of the reference"
     ),
     "accurate": Preset(
-        "surface", 0.25e-3, 1e-3, "the default mesh: friction curve within 0.07 % of the reference, ~5x real time"
+        "surface", 0.25e-3, 1e-3, "the default mesh: friction curve within 0.07 % of the reference, ~10x real time"
     ),
 }
 
