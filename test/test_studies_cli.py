@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from fingertip_sim.cli import main
 from fingertip_sim.studies import tradeoff
 
@@ -32,10 +34,14 @@ def test_relative_l2_interpolates_onto_reference_grid() -> None:
     assert abs(tradeoff.relative_l2(t, 1.1 * t, t_ref, t_ref) - 0.1) < 1e-12
 
 
-def test_bench_quick_shows_the_surface_tolerance_trade(tmp_path: Path) -> None:
+def test_bench_quick_shows_the_surface_tolerance_trade(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The surface tier's rows name their solve tolerance; the target row is the tier at its default."""
     assert main(["bench", "--quick", "--tiers", "surface", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "RESULTS.md").read_text()
     assert "| surface | 1 | 0.001 | 0.0001 |" in text and "| surface | 0.5 | 0.001 | 0.001 (default) |" in text
     assert "tol=1e-06" in text  # the reference is solved tighter than any variant
     assert "`surface` at `surface_tolerance` 0.001" in text
+    # --render rewrites the same table from the run's results.json (thread count included: the run's, not ours)
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    assert main(["bench", "--render", str(tmp_path / "results.json"), "--out", str(tmp_path / "again")]) == 0
+    assert (tmp_path / "again" / "RESULTS.md").read_text() == text

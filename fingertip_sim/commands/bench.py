@@ -69,6 +69,7 @@ def render(args: argparse.Namespace) -> int:
     mj = mujoco_baseline.MujocoResult(**raw["mujoco"]) if raw.get("mujoco") else None
     ours = {t: (v["stepped"], v["batch"], v["contact_nodes"]) for t, v in raw["ours_per_step_us"].items()}
     args.quick, args.repeats = raw["quick"], raw["repeats"]
+    args.numba_threads = raw.get("numba_threads", "not recorded")  # the run's, not this process's
     scaling = [tuple(row) for row in raw["scaling"]]
     write_results(args.out, ms, scaling, mj, ours, tradeoff.Variant(**raw["reference"]), args, raw["elapsed_s"])  # type: ignore[arg-type]
     print(f"wrote {args.out / 'RESULTS.md'} from {args.render}")
@@ -79,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     if args.render is not None:
         return render(args)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    args.numba_threads = os.environ["NUMBA_NUM_THREADS"]
     tiers = [t for t in args.tiers.split(",") if t]
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -170,7 +172,7 @@ def write_results(
         "# Speed-accuracy trade (`fingertip-sim bench`)\n",
         f"Produced by `fingertip-sim bench{' --quick' if args.quick else ''}` in {elapsed:.0f} s on "
         f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, one thread "
-        f"(NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS')}). Cost is wall time per simulated second "
+        f"(NUMBA_NUM_THREADS={args.numba_threads}). Cost is wall time per simulated second "
         + ("(one run)" if args.quick else f"(median of {args.repeats} runs, or of as many as make "
            f"{tradeoff.MIN_TIMED:g} s for a short run)")
         + f"; errors are against the reference `{reference.label}` "
@@ -322,6 +324,7 @@ def write_results(
         "elapsed_s": elapsed,
         "quick": bool(args.quick),
         "repeats": args.repeats,
+        "numba_threads": args.numba_threads,
     }
     (out / "results.json").write_text(json.dumps(raw, indent=1, default=float))
 
