@@ -79,11 +79,14 @@ def replay_and_compare(bag: Path, written: list[tuple[str, int, float]]) -> str 
 
             return callback
 
-        # best effort as published, but a deep queue: with the sensor-data depth of 5 this subscriber's own
-        # executor falling a few ms behind dropped 18 messages once in a clean CI run
+        # deep queues (best effort for the wrench as published, reliable for the ratio): with the sensor-data depth
+        # of 5 this subscriber's own executor falling a few ms behind dropped 18 wrenches once in a clean CI run,
+        # and with a depth of 10 the ratio lost a run of 16 in another
         deep_best_effort = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)
         sub_node.create_subscription(WrenchStamped, "/replay_test/wrench", on("/replay_test/wrench"), deep_best_effort)
-        sub_node.create_subscription(Float32, "/replay_test/stick_ratio", on("/replay_test/stick_ratio"), 10)
+        sub_node.create_subscription(
+            Float32, "/replay_test/stick_ratio", on("/replay_test/stick_ratio"), QoSProfile(depth=5000)
+        )
         sub_node.create_subscription(
             Clock, "/clock", lambda m: clocks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec), 10
         )
