@@ -70,6 +70,7 @@ def render(args: argparse.Namespace) -> int:
     ours = {t: (v["stepped"], v["batch"], v["contact_nodes"]) for t, v in raw["ours_per_step_us"].items()}
     args.quick, args.repeats = raw["quick"], raw["repeats"]
     args.numba_threads = raw.get("numba_threads", "not recorded")  # the run's, not this process's
+    args.default_tolerance = raw.get("surface_default_tolerance", DEFAULT_TOLERANCE)
     scaling = [tuple(row) for row in raw["scaling"]]
     write_results(args.out, ms, scaling, mj, ours, tradeoff.Variant(**raw["reference"]), args, raw["elapsed_s"])  # type: ignore[arg-type]
     print(f"wrote {args.out / 'RESULTS.md'} from {args.render}")
@@ -81,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
         return render(args)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     args.numba_threads = os.environ["NUMBA_NUM_THREADS"]
+    args.default_tolerance = DEFAULT_TOLERANCE
     tiers = [t for t in args.tiers.split(",") if t]
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -140,10 +142,10 @@ def run(args: argparse.Namespace) -> int:
 DEFAULT_TOLERANCE = FingertipConfig().surface_tolerance
 
 
-def tolerance_cell(v: tradeoff.Variant) -> str:
+def tolerance_cell(v: tradeoff.Variant, default: float) -> str:
     if v.tier != "surface":
         return "-"
-    return f"{v.tolerance:g}" if v.tolerance is not None else f"{DEFAULT_TOLERANCE:g} (default)"
+    return f"{v.tolerance:g}" if v.tolerance is not None else f"{default:g} (default)"
 
 
 def preset_of(m: tradeoff.Measurement) -> str:
@@ -188,7 +190,7 @@ def write_results(
                 m.variant.tier,
                 m.variant.node_spacing * 1e3,
                 m.variant.dt,
-                tolerance_cell(m.variant),
+                tolerance_cell(m.variant, args.default_tolerance),
                 m.n_contact,
                 m.step_us,
                 m.wall_per_sim_s,
@@ -234,7 +236,7 @@ def write_results(
             trows.append([v.tier, m.n_contact, rt, target[v.tier], "met" if rt >= target[v.tier] else "MISSED"])
     lines.append(markdown_table(["tier", "contact nodes", "x real time", "target", ""], trows))
     lines.append(
-        f"\nEach tier at its defaults (`surface` at `surface_tolerance` {DEFAULT_TOLERANCE:g}; its rows at the "
+        f"\nEach tier at its defaults (`surface` at `surface_tolerance` {args.default_tolerance:g}; its rows at the "
         "tighter tolerances are in the table above).\n"
     )
     hemi = [m for m in ms if m.scene == "hemisphere" and m.variant.dt == 1e-3]
@@ -325,6 +327,7 @@ def write_results(
         "quick": bool(args.quick),
         "repeats": args.repeats,
         "numba_threads": args.numba_threads,
+        "surface_default_tolerance": args.default_tolerance,
     }
     (out / "results.json").write_text(json.dumps(raw, indent=1, default=float))
 
