@@ -2023,38 +2023,36 @@ def _full_rhs(
     root = st[S_ROOT]
     kt = nodes[N_KT]
     mass = nodes[N_MASS]
-    kd = dg[1]
-    cd = dg[2]
-    ko = ofd[1]
-    co = ofd[2]
     for i in range(n):
-        ux = p[i, 0] - root[i, 0]
-        uy = p[i, 1] - root[i, 1]
-        ax = kt[i] * ux + kd[i, 0] * ux + kd[i, 1] * uy
-        ay = kt[i] * uy + kd[i, 2] * ux + kd[i, 3] * uy
-        for j in range(_WIDTH):
-            c = ncol[i, j]
-            ux = p[c, 0] - root[c, 0]
-            uy = p[c, 1] - root[c, 1]
-            ax += ko[i, j, 0] * ux + ko[i, j, 1] * uy
-            ay += ko[i, j, 2] * ux + ko[i, j, 3] * uy
+        ax, ay = _row_product(i, ncol, dg[1], ofd[1], p, root, kt[i] * (p[i, 0] - root[i, 0]),
+                              kt[i] * (p[i, 1] - root[i, 1]))  # fmt: skip
         ku[2 * i] = ax
         ku[2 * i + 1] = ay
         bx = mass[i] * v_old[i, 0] - dt * ax
         by = mass[i] * v_old[i, 1] - dt * ay
         if damped:  # + dt C (r^{n+1} - r^n) / dt
-            dx = root[i, 0] - root_prev[i, 0]
-            dy = root[i, 1] - root_prev[i, 1]
-            bx += cd[i, 0] * dx + cd[i, 1] * dy
-            by += cd[i, 2] * dx + cd[i, 3] * dy
-            for j in range(_WIDTH):
-                c = ncol[i, j]
-                dx = root[c, 0] - root_prev[c, 0]
-                dy = root[c, 1] - root_prev[c, 1]
-                bx += co[i, j, 0] * dx + co[i, j, 1] * dy
-                by += co[i, j, 2] * dx + co[i, j, 3] * dy
+            bx, by = _row_product(i, ncol, dg[2], ofd[2], root, root_prev, bx, by)
         b[2 * i] = bx
         b[2 * i + 1] = by
+
+
+# inlined: called per row it made the bench scene 2 % slower (97 -> 99-101 us per step)
+@njit(cache=True, nogil=True, inline="always")
+def _row_product(
+    i: int, ncol: NodeIndex, diag: FloatArray, off: FloatArray, a: FloatArray, z: FloatArray, sx: float, sy: float
+) -> tuple[float, float]:
+    """(sx, sy) + row i of the block matrix (``diag``, ``off`` in the rows of ``ncol``) times a - z."""
+    ux = a[i, 0] - z[i, 0]
+    uy = a[i, 1] - z[i, 1]
+    sx += diag[i, 0] * ux + diag[i, 1] * uy
+    sy += diag[i, 2] * ux + diag[i, 3] * uy
+    for j in range(_WIDTH):
+        c = ncol[i, j]
+        ux = a[c, 0] - z[c, 0]
+        uy = a[c, 1] - z[c, 1]
+        sx += off[i, j, 0] * ux + off[i, j, 1] * uy
+        sy += off[i, j, 2] * ux + off[i, j, 3] * uy
+    return sx, sy
 
 
 @njit(cache=True, nogil=True)
