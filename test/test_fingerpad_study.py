@@ -53,7 +53,10 @@ def test_area_change_sign_pattern(runs: dict[tuple[str, float], fs.SlideResult])
 
 def test_no_roll_no_area_change(config: FingertipConfig) -> None:
     r = fs.slide(replace_validated(config, roll_compliance=0.0), 45.0, "radial")
-    assert r.area_change == 0.0  # independent columns at constant force: the contact set cannot change
+    # independent columns at constant force: the contact set cannot change (the shear-reduced area moves with
+    # the pad depth's round-off only)
+    assert np.all(r.series.n_contact[r.slide_start - 1:] == r.series.n_contact[r.slide_start - 1])
+    assert r.area_change == pytest.approx(0.0, abs=1e-12)
 
 
 def test_cof_falls_with_normal_force(config: FingertipConfig) -> None:

@@ -211,6 +211,17 @@ class Fingerpad:
         t = np.hypot(u, v - self.core_offset) - self.core_radius
         return np.asarray(t + 0.0 * np.asarray(y, dtype=np.float64))
 
+    def columns(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(g_T, T, exp(kappa sin^2 psi)) above each x: what ``gap``, ``thickness`` and ``modulus_factor`` take from x.
+
+        The gap is separable and the other two do not depend on y, so a lattice needs these once per column
+        (``bundle.FingerpadLattice``), not once per node.
+        """
+        g_t, u, v = self._section(np.asarray(x, dtype=np.float64))
+        thickness = np.hypot(u, v - self.core_offset) - self.core_radius
+        factor = np.exp(self.modulus_gradient * np.sin(np.arctan2(u, -v)) ** 2)
+        return g_t, thickness, factor
+
     def angular_position(self, x: FloatArray) -> FloatArray:
         """psi of the skin point above x: its angle around the section from the palmar direction [rad]."""
         _, u, v = self._section(np.asarray(x, dtype=np.float64))

@@ -146,7 +146,7 @@ def friction_limits(
         for i in range(n):
             area_total += area[i]
             load_total += fn[i]
-            w = fn[i] ** (2.0 / 3.0) * area[i] ** (1.0 / 3.0)  # sigma^(2/3) A
+            w = np.cbrt(fn[i] * fn[i] * area[i])  # sigma^(2/3) A = (f_n^2 A)^(1/3): one cube root, not two powers
             out_static[i] = w
             weight_total += w
         if weight_total <= 0.0:
@@ -165,7 +165,7 @@ def friction_limits(
         pressed = 0.0  # the area of the nodes pressed onto the plate
         weight_total = 0.0
         for i in range(n):
-            w = fn[i] ** (2.0 / 3.0) * area[i] ** (1.0 / 3.0) if fn[i] > 0.0 else 0.0  # sigma^(2/3) A
+            w = np.cbrt(fn[i] * fn[i] * area[i]) if fn[i] > 0.0 else 0.0  # sigma^(2/3) A, as above
             out_static[i] = w
             weight_total += w
             pressed += area[i] if fn[i] > 0.0 else 0.0

@@ -25,6 +25,7 @@ pi E d^2 and the Jenkins-on-Winkler law of DESIGN.md section 4 holds exactly, no
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from typing import Protocol
@@ -117,13 +118,21 @@ class Shape:
     half_width_x: float  # footprint half-extent on the base plane along x [m]
     half_width_y: float | None  # along y; None for a 2.5-D shape (one row of nodes along x)
     strip_length: float | None  # 2.5-D: length each node stands for along y [m]
-    max_depth: float  # deepest admissible stage depth [m]
+    # deepest admissible stage depth [m], or the function that computes it (the ``max_depth`` property, on first use)
+    depth_limit: float | Callable[[], float]
     winkler: ContinuumWinkler | None  # closed-form continuum integrals, None if the shape has none
     # Cantilever length l0(x, y) when it is not H - g (the fingerpad's tissue over its core) [m]
     thickness: GapFunction | None = None
     # Modulus under (x, y) relative to config.youngs_modulus (the fingerpad's gradient); None: uniform
     modulus_factor: GapFunction | None = None
     theta: float = 0.0  # orientation the gap is evaluated at [rad] (only the fingerpad depends on it)
+
+    @functools.cached_property
+    def max_depth(self) -> float:
+        """Deepest admissible stage depth [m] (the fingerpad's is a search over its section, so computed when
+        asked: the bundle tier builds a shape per orientation and rarely needs it)."""
+        limit = self.depth_limit
+        return float(limit() if callable(limit) else limit)
 
     @property
     def is_2p5d(self) -> bool:
@@ -144,7 +153,7 @@ def _hemisphere(config: FingertipConfig) -> Shape:
         half_width_x=r,
         half_width_y=r,
         strip_length=None,
-        max_depth=r,
+        depth_limit=r,
         winkler=HemisphereWinkler(r),
     )
 
@@ -158,7 +167,7 @@ def _cylinder(config: FingertipConfig) -> Shape:
         half_width_x=r,
         half_width_y=None,
         strip_length=config.length,
-        max_depth=r,
+        depth_limit=r,
         winkler=CylinderWinkler(r, config.length),
     )
 
@@ -183,7 +192,12 @@ def fingerpad_shape(config: FingertipConfig, theta: float = 0.0) -> Shape:
     x is relative to the finger's axis, so the footprint is the section's widest extent over every
     orientation (the semi-axis a): one grid serves any theta. The base height is the axis height.
     """
-    pad = fingerpad_of(config, theta)
+    return shape_of_pad(fingerpad_of(config, theta))
+
+
+def shape_of_pad(pad: Fingerpad) -> Shape:
+    """The shape of one fingerpad at its orientation (``fingerpad_shape``)."""
+    theta = pad.theta
     return Shape(
         name="fingerpad",
         gap=pad.gap,
@@ -191,7 +205,7 @@ def fingerpad_shape(config: FingertipConfig, theta: float = 0.0) -> Shape:
         half_width_x=pad.major,
         half_width_y=pad.half_length,
         strip_length=None,
-        max_depth=pad.max_depth(),
+        depth_limit=pad.max_depth,
         winkler=None,
         thickness=pad.thickness,
         modulus_factor=pad.modulus_factor,

@@ -34,6 +34,7 @@ from fingertip_sim.model.state import FloatArray
 
 BULK_REFERENCE = 1.0e-3  # delta_ref: the bulk law's displacement unit [m]
 _NEWTON_STEPS = 60
+_NEAR = 1.0e-6  # m: the local depth solve's last step is at most this long (_local_depth)
 
 
 @njit(cache=True, nogil=True)
@@ -68,17 +69,24 @@ def column_energy(compression: float, k_normal: float, length: float, exponent: 
     eps = compression / length
     if eps >= 1.0:
         raise ValueError("tissue column fully compressed: compression must be < the column's length")
+    return float(k_normal * length * length * energy_integral(eps, (1.0 - eps) ** -exponent, exponent))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def energy_integral(eps: float, secant: float, q: float) -> float:
+    """int_0^eps e / (1 - e)^q de for 0 <= eps < 1, given ``secant`` = (1 - eps)^-q (the force's factor).
+
+    The kernels have the secant from the force already (f = k_n c secant), so the energy costs no power.
+    """
     w = 1.0 - eps
-    q = exponent
     if q == 0.0:
-        integral = 0.5 * eps * eps
-    elif abs(q - 1.0) < 1e-9:
-        integral = -math.log(w) - eps
-    elif abs(q - 2.0) < 1e-9:
-        integral = 1.0 / w - 1.0 + math.log(w)
-    else:  # [w^(1-q) / (1-q) - w^(2-q) / (2-q)] from w = 1 - eps to 1
-        integral = (1.0 / (1.0 - q) - 1.0 / (2.0 - q)) - (w ** (1.0 - q) / (1.0 - q) - w ** (2.0 - q) / (2.0 - q))
-    return float(k_normal * length * length * integral)
+        return 0.5 * eps * eps
+    if abs(q - 1.0) < 1e-9:
+        return -math.log(w) - eps
+    if abs(q - 2.0) < 1e-9:
+        return 1.0 / w - 1.0 + math.log(w)
+    # [w^(1-q) / (1-q) - w^(2-q) / (2-q)] from w = 1 - eps to 1, with w^(1-q) = w secant
+    return (1.0 / (1.0 - q) - 1.0 / (2.0 - q)) - w * secant * (1.0 / (1.0 - q) - w / (2.0 - q))
 
 
 @njit(cache=True, nogil=True)
@@ -112,17 +120,33 @@ def total_force(depth: float, gap: FloatArray, k_normal: FloatArray, length: Flo
 
 
 @njit(cache=True, nogil=True)
-def _force_and_slope(
+def _force_derivatives(
     depth: float, gap: FloatArray, k_normal: FloatArray, length: FloatArray, exponent: float
-) -> tuple[float, float]:
+) -> tuple[float, float, float, float]:
+    # F, dF/dd, d2F/dd2 of the columns, sharing one power per column: with s = k_n (1 - eps)^-q and w = 1 - eps,
+    # f = s c, f' = s (1 + (q - 1) eps) / w, f'' = s ((q - 1) w + (q + 1) (1 + (q - 1) eps)) / (l0 w^2);
+    # and the stiffness of the columns within _NEAR of their contact threshold, where F has a kink (a column's
+    # slope there goes from 0 to k_n): what a step shorter than _NEAR can miss
     f = 0.0
     k = 0.0
+    kk = 0.0
+    k_near = 0.0
+    q = exponent
     for i in range(gap.shape[0]):
         c = depth - gap[i]
         if c > 0.0:
-            f += column_force(c, k_normal[i], length[i], exponent)
-            k += column_stiffness(c, k_normal[i], length[i], exponent)
-    return f, k
+            eps = c / length[i]
+            if eps >= 1.0:
+                raise ValueError("tissue column fully compressed: compression must be < the column's length")
+            w = 1.0 - eps
+            secant = k_normal[i] * w**-q
+            rise = 1.0 + (q - 1.0) * eps
+            f += secant * c
+            k += secant * rise / w
+            kk += secant * ((q - 1.0) * w + (q + 1.0) * rise) / (length[i] * w * w)
+        if abs(c) < _NEAR:
+            k_near += k_normal[i]
+    return f, k, kk, k_near
 
 
 def bulk_yield(force: float, k_bulk: float, m_bulk: float) -> float:
@@ -148,13 +172,18 @@ def _local_depth(
     guess: float = -1.0,
 ) -> float:
     # r(d) = d + delta_b(F(d)) - delta is increasing in d: Newton kept inside a shrinking bracket, from
-    # ``guess`` when it lies inside (the previous step's depth: one or two iterations), else from the top.
+    # ``guess`` when it lies inside (the caller's prediction from its last steps), else from the top. A Newton
+    # step s whose residual is bounded within ``tol`` is taken as the answer without one more evaluation (a sum
+    # over every column): the Taylor remainder 1/2 |r''| s^2, plus what the columns entering or leaving the
+    # contact on the way can add (their kink: at most k_near |s| of force, times dr/dF). From a good guess the
+    # solve is then one evaluation.
     lo = 0.0
     hi = min(delta, d_max)
     d = guess if 0.0 < guess < hi else hi
+    inv_m = 1.0 / m_bulk
     for _ in range(_NEWTON_STEPS):
-        f, k = _force_and_slope(d, gap, k_normal, length, exponent)
-        yb = BULK_REFERENCE * (f / k_bulk) ** (1.0 / m_bulk) if f > 0.0 else 0.0
+        f, k, kk, k_near = _force_derivatives(d, gap, k_normal, length, exponent)
+        yb = BULK_REFERENCE * (f / k_bulk) ** inv_m if f > 0.0 else 0.0
         r = d + yb - delta
         if abs(r) <= tol:
             return d
@@ -162,9 +191,23 @@ def _local_depth(
             hi = d
         else:
             lo = d
-        slope = 1.0 + (yb / (m_bulk * f)) * k if f > 0.0 else 1.0
-        step = d - r / slope
-        d = step if lo < step < hi else 0.5 * (lo + hi)
+        if f > 0.0:
+            # yb' = yb F' / (m F), yb'' = yb / (m F) (F'' + F'^2 (1/m - 1) / F)
+            dy_df = yb * inv_m / f
+            slope = 1.0 + dy_df * k
+            curvature = dy_df * (kk + k * k * (inv_m - 1.0) / f)
+        else:  # no contact at d: the kink at the first column's threshold is all the step can miss
+            dy_df = math.inf
+            slope = 1.0
+            curvature = 0.0
+        s = r / slope
+        step = d - s
+        if lo < step < hi:
+            if abs(s) < _NEAR and 0.5 * abs(curvature) * s * s + dy_df * k_near * abs(s) <= tol:
+                return step
+            d = step
+        else:
+            d = 0.5 * (lo + hi)
         if hi - lo <= tol:
             return d
     return d

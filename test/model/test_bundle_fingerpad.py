@@ -166,3 +166,23 @@ def test_preset_slides_with_adhesive_friction_and_the_shear_reduced_area() -> No
     nominal = float(s.nodes.area.sum())
     assert s.contact_area < nominal
     assert abs(float(s.force[0])) == pytest.approx(base.adhesive_shear_kinetic * nominal, rel=1e-9)  # gross slip
+
+
+def test_orientation_cache_size_does_not_change_a_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A rolling slide through more orientations than the cache holds: evicted orientations lend their buffers
+    to new ones; the run is the same, to the bit, as with room for every orientation."""
+    from fingertip_sim.model.tiers import bundle as tier
+
+    def run() -> list[tuple[float, ...]]:
+        ft = Fingertip(pad(roll_compliance=60.0, friction_law="adhesive"))
+        out = []
+        for k in range(160):
+            s = ft.step(StageInput(depth=1.2e-3, x=4e-5 * k, vx=0.04, theta=0.3), DT)
+            out.append((*s.force, s.contact_area, s.stick_ratio))
+        assert ft.solver.orientation_rebuilds > 6  # type: ignore[attr-defined]
+        return out
+
+    monkeypatch.setattr(tier, "_BUNDLE_CACHE", 1000)
+    roomy = run()
+    monkeypatch.setattr(tier, "_BUNDLE_CACHE", 2)
+    assert run() == roomy

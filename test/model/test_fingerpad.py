@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from fingertip_sim.model.bundle import build_bundle
+from fingertip_sim.model.bundle import FingerpadLattice, _evaluated_bundle, _insertion_sort, build_bundle
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingerpad import (
     Fingerpad,
@@ -207,6 +207,34 @@ def test_bundle_contact_depends_on_theta() -> None:
     n0 = {tuple(r) for r in b0.lattice_index()[b0.contact_prefix(depth)]}
     n45 = {tuple(r) for r in b45.lattice_index()[b45.contact_prefix(depth)]}
     assert n0 != n45
+
+
+@pytest.mark.parametrize("tangential", ["shear", "bending"])
+def test_lattice_bundle_is_the_shape_evaluated_at_every_node(tangential: str) -> None:
+    """FingerpadLattice evaluates the section once per lattice column (the gap is separable, the thickness and
+    modulus depend on x alone): to the bit what evaluating the shape's functions at every node gives."""
+    config = FingertipConfig(shape="fingerpad", node_spacing=0.3e-3, tissue_exponent=2.0,
+                             fingerpad_modulus_gradient=2.0, tangential_stiffness=tangential)  # type: ignore[arg-type]
+    lattice = FingerpadLattice(config)
+    for theta in (0.0, math.radians(7.3), math.radians(-20), math.radians(45)):
+        ref = _evaluated_bundle(config, make_shape(config, theta))
+        b = lattice.at(theta)
+        for name in ("x", "y", "gap", "length", "area", "k_normal", "k_tangential", "order", "sorted_gap"):
+            assert np.array_equal(getattr(b, name), getattr(ref, name)), (theta, name)
+        # the rows in gap order from a nearby orientation's order, or from one far off (the sort falls back)
+        for near in (theta + math.radians(0.05), theta - math.radians(40)):
+            s = lattice.sorted_nodes(theta, lattice.sorted_nodes(near).cells)
+            assert np.array_equal(s.cells, lattice.cells(b)[b.order])
+            assert np.array_equal(s.gap, b.sorted_gap)
+            assert np.array_equal(s.k_normal, b.k_normal[b.order])
+
+
+def test_insertion_sort_is_the_stable_argsort_or_gives_up() -> None:
+    gap = np.array([3.0, 1.0, 2.0, 1.0, 0.5, 2.0])
+    start = np.array([5, 4, 3, 2, 1, 0], dtype=np.int64)
+    assert _insertion_sort(start, gap, 100)
+    assert np.array_equal(start, np.argsort(gap, kind="stable"))  # ties (1, 3) and (2, 5) by index
+    assert not _insertion_sort(np.array([5, 4, 3, 2, 1, 0], dtype=np.int64), gap, 3)
 
 
 def test_bundle_normal_force_uses_the_tissue_law() -> None:

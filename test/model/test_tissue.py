@@ -103,6 +103,23 @@ def test_local_depth_is_the_same_from_any_start(guess: float) -> None:
     assert _local_depth(2e-3, d_max, gap, kn, ln, 2.0, 3.0, 1.3, 1e-12, guess) == pytest.approx(ref, abs=2e-12)
 
 
+@pytest.mark.parametrize("offset", [1e-12, -1e-10, 3e-9, -1e-8, 2e-7, -5e-7])
+@pytest.mark.parametrize("kn", [50.0, 0.05])
+def test_local_depth_from_a_guess_near_the_root_is_the_root(offset: float, kn: float) -> None:
+    """Near the root the solve takes its Newton step without evaluating again once the step's residual is
+    bounded (Taylor remainder + the kinks of columns on their threshold): the answer must still solve the
+    equation. Stiff dense columns (k_n = 50 N/m every 5 um) put a kink within every such step."""
+    gap = np.linspace(0.0, 2e-3, 400)
+    kn_a = np.full(400, kn)
+    ln = np.full(400, 4e-3)
+    d_max = float(np.min(gap + ln)) * (1.0 - 1e-9)
+    k_b = 3.0 if kn > 1.0 else 3e-3
+    ref = local_depth(2e-3, gap, kn_a, ln, 2.0, k_b, 1.3)
+    d = _local_depth(2e-3, d_max, gap, kn_a, ln, 2.0, k_b, 1.3, 1e-12, ref + offset)
+    assert d + bulk_yield(total_force(d, gap, kn_a, ln, 2.0), k_b, 1.3) == pytest.approx(2e-3, abs=1e-12)
+    assert d == pytest.approx(ref, abs=2e-12)
+
+
 def test_bulk_and_local_depth_refuse_bad_values() -> None:
     assert bulk_yield(0.0, 1.0, 1.0) == 0.0
     assert bulk_yield(2.0, 2.0, 1.0) == pytest.approx(1e-3)

@@ -56,7 +56,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fingertip_sim.model.bundle import Bundle, build_bundle
+from fingertip_sim.model.bundle import Bundle, FingerpadLattice
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingerpad import effective_theta, lowest_point, section_angle
 from fingertip_sim.model.friction import (
@@ -73,6 +73,7 @@ from fingertip_sim.model.friction import (
     friction_limits,
     series_stiffness,
 )
+from fingertip_sim.model.shapes import Shape
 from fingertip_sim.model.state import (
     B_AREA,
     B_ENERGY,
@@ -94,7 +95,7 @@ from fingertip_sim.model.state import (
     pack_state,
 )
 from fingertip_sim.model.tiers import register
-from fingertip_sim.model.tissue import BULK_REFERENCE, _local_depth, column_energy, column_force, total_force
+from fingertip_sim.model.tissue import BULK_REFERENCE, _local_depth, column_force, energy_integral, total_force
 
 # Rows of the packed per-node buffer: constants, the anchors (state), per-node outputs, rubber limits.
 R_X, R_Y, R_GAP, R_AREA, R_KN, R_KT, R_INV_KT = range(7)
@@ -109,7 +110,6 @@ C_NSTATE, C_BASE, C_SENSOR, C_Q, C_DT, C_WRITE, C_SHEAR, C_SHRINK = range(N_PARA
 PHASES = tuple(Phase)
 THETA_RESOLUTION = math.radians(0.05)  # fingerpad: orientations closer than this share one bundle [rad]
 _BUNDLE_CACHE = 48  # fingerpad: bundles kept per solver (LRU)
-_LATTICE = 1 << 20  # lattice (ix, iy) -> one integer key
 MAX_PAD_FORCE = 50.0  # fingerpad with bulk compliance: the facade's depth limit is the stage depth of this force [N]
 
 
@@ -272,9 +272,15 @@ def _sums(
         fy = fyr[i]
         ux = fx * inv_kt[i]
         uy = fy * inv_kt[i]
-        # twice the stored energy (halved below): f c for the linear column, 2 int f dc for the tissue law
+        # twice the stored energy (halved below): f c for the linear column, 2 int f dc for the tissue law, whose
+        # power (1 - eps)^-q is the force's f_n / (k_n c) (c > 0 in the contact prefix)
         c_n = depth - gap[i]
-        w_n = f_n * c_n if q == 0.0 else 2.0 * column_energy(c_n, buf[R_KN, i], buf[R_L0, i], q)
+        if q == 0.0:
+            w_n = f_n * c_n
+        else:
+            kn_i = buf[R_KN, i]
+            l0_i = buf[R_L0, i]
+            w_n = 2.0 * kn_i * l0_i * l0_i * energy_integral(c_n / l0_i, f_n / (kn_i * c_n), q)
         energy += w_n + fx * ux + fy * uy
         contact_area += area[i]
         st = stuck[i]
@@ -362,7 +368,7 @@ class BundleSolver:
 
     def __init__(self, config: FingertipConfig, bundle: Bundle) -> None:
         self.config = config
-        self.bundle = bundle
+        self._bundle = bundle
         self._buf = packed_nodes(bundle)
         self._stuck = np.ones(bundle.size, dtype=np.bool_)
         self._params = np.concatenate(
@@ -386,11 +392,21 @@ class BundleSolver:
         if self._pad is not None:
             self._pad.reset()
 
+    @property
+    def bundle(self) -> Bundle:
+        """The cantilevers the kernel steps: for the fingerpad, those of its current orientation."""
+        return self._bundle if self._pad is None else self._pad.bundle()
+
+    @property
+    def orientation_rebuilds(self) -> int | None:
+        """Fingerpad: the orientations built so far (bundle cache misses); None for the other shapes."""
+        return None if self._pad is None else self._pad.rebuilds
+
     def max_stage_depth(self) -> float:
         """Deepest admissible stage depth [m]: the shape's, plus the bulk yield for a compliant fingerpad."""
         if self._pad is not None:
             return self._pad.max_stage_depth()
-        return self.bundle.shape.max_depth
+        return self._bundle.shape.max_depth
 
     def max_stable_dt(self) -> float | None:
         return None
@@ -463,39 +479,38 @@ class BundleSolver:
 def packed_nodes(bundle: Bundle) -> FloatArray:
     """The (N_ROWS, N) kernel buffer of ``bundle``: its constant rows in gap order, state rows zero."""
     o = bundle.order
-    kt = bundle.k_tangential[o]
-    buf = np.zeros((N_ROWS, bundle.size))
-    for r, values in (
-        (R_X, bundle.x[o]),
-        (R_Y, bundle.y[o]),
-        (R_GAP, bundle.gap[o]),
-        (R_AREA, bundle.area[o]),
-        (R_KN, bundle.k_normal[o]),
-        (R_KT, kt),
-        (R_INV_KT, 1.0 / kt),
-        (R_L0, bundle.length[o]),
-    ):
+    return _packed(bundle.x[o], bundle.y[o], bundle.gap[o], bundle.area[o], bundle.k_normal[o],
+                   bundle.k_tangential[o], bundle.length[o])
+
+
+def _packed(x: FloatArray, y: FloatArray, gap: FloatArray, area: FloatArray, k_normal: FloatArray,
+            k_tangential: FloatArray, length: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """The kernel buffer of nodes given in gap order (in ``out`` if given, of shape (N_ROWS, N))."""
+    if out is None:
+        buf = np.zeros((N_ROWS, x.shape[0]))
+    else:
+        buf = out
+        buf.fill(0.0)
+    for r, values in ((R_X, x), (R_Y, y), (R_GAP, gap), (R_AREA, area), (R_KN, k_normal), (R_KT, k_tangential),
+                      (R_INV_KT, 1.0 / k_tangential), (R_L0, length)):
         buf[r] = values
     return buf
 
 
-def _lattice_keys(bundle: Bundle) -> IntArray:
-    """One integer per node (in gap order) naming its lattice point, the same across orientations."""
-    ij = bundle.lattice_index()[bundle.order]
-    return np.asarray((ij[:, 0] + _LATTICE // 2) * _LATTICE + (ij[:, 1] + _LATTICE // 2), dtype=np.int64)
-
-
 @dataclasses.dataclass
 class _Oriented:
-    """The fingerpad's bundle at one (quantised) orientation, with its packed buffer and lattice keys."""
+    """The fingerpad at one (quantised) orientation: its packed buffer and where each lattice cell's node is."""
 
     theta: float
-    bundle: Bundle
+    shape: Shape
     buf: FloatArray
-    keys: IntArray  # lattice keys in gap order
-    key_order: IntArray  # argsort of keys, to find a lattice point's row
-    axis_height: float
+    cells: IntArray  # the lattice cell of each row (gap order)
+    row_of: IntArray  # a lattice cell's row, -1 where this orientation has no node
     d_max: float  # the pad depth at which its first column is fully compressed [m]
+
+    @property
+    def size(self) -> int:
+        return int(self.buf.shape[1])
 
 
 class _FingerpadPath:
@@ -509,6 +524,11 @@ class _FingerpadPath:
         self.m_bulk = c.bulk_exponent
         self.q = c.tissue_exponent
         self._cache: dict[int, _Oriented] = {}
+        self._touch_points: dict[int, tuple[float, float]] = {}
+        self._spare: dict[int, FloatArray] = {}  # buffers of evicted orientations, by node count
+        self._lattice = FingerpadLattice(c)
+        self.rebuilds = 0  # orientations built (cache misses): each a contact re-sort in the step that needs it
+        self._bundle: Bundle | None = bundle
         first = self._make(bundle.shape.theta, bundle)
         self._cache[self._key(bundle.shape.theta)] = first
         self._current = first
@@ -517,6 +537,8 @@ class _FingerpadPath:
         self.last_force_z = 0.0
         self.theta_eff = bundle.shape.theta
         self.pad_depth = 0.0
+        self._delta = 0.0  # the last step's depth into the pad (stage depth + roll), for the next guess
+        self._pad_rate = 1.0  # d(pad depth) / d(delta) over the last two solves, in [0, 1]
 
     @staticmethod
     def _key(theta: float) -> int:
@@ -524,31 +546,53 @@ class _FingerpadPath:
 
     def _touch(self, theta: float) -> tuple[float, float]:
         """(X0, -H): the touch point relative to the axis at the quantised ``theta`` (the bundles' orientation) [m]."""
-        c = self.solver.config
-        t = self._key(theta) * THETA_RESOLUTION
-        return lowest_point(c.fingerpad_major, c.fingerpad_minor, section_angle(t, c.fingerpad_major,
-                                                                                c.fingerpad_minor))
+        key = self._key(theta)
+        point = self._touch_points.get(key)
+        if point is None:  # a few per step otherwise; the keys are bounded by +-90 deg / THETA_RESOLUTION
+            c = self.solver.config
+            t = key * THETA_RESOLUTION
+            point = lowest_point(c.fingerpad_major, c.fingerpad_minor,
+                                 section_angle(t, c.fingerpad_major, c.fingerpad_minor))
+            self._touch_points[key] = point
+        return point
 
     def _axis_height(self, theta: float) -> float:
         """H at the quantised ``theta`` (the orientation the bundles are built at) [m]."""
         return -self._touch(theta)[1]
 
     def _make(self, theta: float, bundle: Bundle | None = None) -> _Oriented:
-        b = bundle if bundle is not None else build_bundle(self.solver.config, theta)
-        keys = _lattice_keys(b)
-        pad_height = b.shape.base_height
-        return _Oriented(theta, b, packed_nodes(b) if bundle is None else self.solver._buf, keys,
-                         np.argsort(keys, kind="stable").astype(np.int64), pad_height,
-                         float(np.min(b.gap + b.length)))
+        """The orientation ``theta``: from ``bundle`` (the solver's first, already packed) or built on the lattice."""
+        if bundle is None:
+            s = self._lattice.sorted_nodes(theta, self._current.cells)  # the sort starts from the current order
+            self.rebuilds += 1
+            shape, cells = s.shape, s.cells
+            # an evicted orientation's buffer of the same size if there is one: a fresh one costs page faults
+            buf = _packed(s.x, s.y, s.gap, s.area, s.k_normal, s.k_tangential, s.length,
+                          self._spare.pop(s.x.shape[0], None))
+        else:
+            shape, cells, buf = bundle.shape, self._lattice.cells(bundle)[bundle.order], self.solver._buf
+        row_of = np.full(self._lattice.size, -1, dtype=np.int64)
+        row_of[cells] = np.arange(cells.shape[0])
+        return _Oriented(theta, shape, buf, cells, row_of, float(np.min(buf[R_GAP] + buf[R_L0])))
+
+    def bundle(self) -> Bundle:
+        """The current orientation's ``Bundle`` (built on demand: the kernel needs only the packed buffer)."""
+        o = self._current
+        if self._bundle is None or self._bundle.shape.theta != o.theta:
+            self._bundle = self._lattice.at(o.theta)
+        return self._bundle
 
     def reset(self) -> None:
         self.last_force_x = 0.0
         self.last_force_z = 0.0
+        self.pad_depth = 0.0
+        self._delta = 0.0
+        self._pad_rate = 1.0
 
     def max_stage_depth(self) -> float:
         o = self._current
         if math.isinf(self.k_bulk):
-            return o.bundle.shape.max_depth
+            return o.shape.max_depth
         # the densifying columns make any stage depth reachable (d -> d_max as F -> inf): cap the force instead
         b = o.buf
         lo, hi = 0.0, o.d_max * (1.0 - 1.0e-9)
@@ -572,35 +616,28 @@ class _FingerpadPath:
         if new is None:
             new = self._make(key * THETA_RESOLUTION)
             if len(self._cache) >= _BUNDLE_CACHE:
-                self._cache.pop(next(iter(self._cache)))
+                evicted = self._cache.pop(next(iter(self._cache)))
+                self._spare[evicted.size] = evicted.buf
         self._cache[key] = new  # most recent last
         self._current = new
         self._key_now = key
         return new, old
 
     def _carry(self, new: _Oriented, old: _Oriented, k_new: int, sx: float, sy: float) -> None:
-        """State of the new contact prefix: carried by lattice index, fresh (stuck at the root) otherwise."""
+        """State of the new contact prefix: carried by lattice cell, fresh (stuck at the root) otherwise."""
         solver = self.solver
         n_old = int(solver._params[C_NSTATE])
-        old_ax = old.buf[R_AX, :n_old].copy()
-        old_ay = old.buf[R_AY, :n_old].copy()
-        old_stuck = solver._stuck[:n_old].copy()
-        b = new.buf
+        b = new.buf  # not old.buf: each orientation has its own buffer
         b[R_AX, :k_new] = b[R_X, :k_new] + sx
         b[R_AY, :k_new] = b[R_Y, :k_new] + sy
-        stuck = np.ones(new.bundle.size, dtype=np.bool_)
+        stuck = np.ones(new.size, dtype=np.bool_)
         if n_old:
-            sorted_keys = new.keys[new.key_order]
-            pos = np.searchsorted(sorted_keys, old.keys[:n_old])
-            pos = np.minimum(pos, sorted_keys.shape[0] - 1)
-            found = sorted_keys[pos] == old.keys[:n_old]
-            rows = new.key_order[pos[found]]
-            inside = rows < k_new
-            rows = rows[inside]
-            b[R_AX, rows] = old_ax[found][inside]
-            b[R_AY, rows] = old_ay[found][inside]
-            stuck[rows] = old_stuck[found][inside]
-        solver.bundle = new.bundle
+            rows = new.row_of[old.cells[:n_old]]
+            kept = (rows >= 0) & (rows < k_new)
+            rows = rows[kept]
+            b[R_AX, rows] = old.buf[R_AX, :n_old][kept]
+            b[R_AY, rows] = old.buf[R_AY, :n_old][kept]
+            stuck[rows] = solver._stuck[:n_old][kept]
         solver._buf = b
         solver._stuck = stuck
         solver._views = None
@@ -633,8 +670,13 @@ class _FingerpadPath:
             b = new.buf
             d_cap = new.d_max * (1.0 - 1.0e-9)
             n = int(np.searchsorted(b[R_GAP], min(delta, d_cap)))  # d <= delta: only these can touch
+            # the guess: the last pad depth moved on by the last two solves' rate (one Newton evaluation)
+            guess = self.pad_depth + (delta - self._delta) * self._pad_rate if self.pad_depth > 0.0 else -1.0
             d = float(_local_depth(delta, d_cap, b[R_GAP, :n], b[R_KN, :n], b[R_L0, :n], self.q,
-                                   self.k_bulk, self.m_bulk, 1.0e-12, self.pad_depth))
+                                   self.k_bulk, self.m_bulk, 1.0e-12, guess))
+            if self.pad_depth > 0.0 and abs(delta - self._delta) > 1.0e-12:
+                self._pad_rate = min(max((d - self.pad_depth) / (delta - self._delta), 0.0), 1.0)
+        self._delta = delta
         if new is not old:
             self._carry(new, old, int(np.searchsorted(new.buf[R_GAP], d)), stage.x, stage.y)
         self.theta_eff = theta_eff

@@ -1,0 +1,149 @@
+"""Per-step cost of the calibrated fingerpad through seed 001's sliding protocol (bench/FINGERPAD_STEP.md).
+
+The node's path: ``config/human_index.yaml`` (the ``bundle`` tier's fingerpad: live theta, torsional roll,
+bulk compliance in series, tissue law) at the node's default spacing, stepped through the ``Fingertip``
+facade in a plain Python loop with the stage in force control (``offline``'s feedback: the model's normal
+force goes back to the stage each step), 1 ms steps. Scenes: ``fingerpad_study.slide_scene`` (rotate, press
+to 1 N, 1 s hold, slide 12 mm at 20 mm/s) at 0 and 30 deg, radial and ulnar. Each run is timed per step
+(``perf_counter_ns`` around ``Fingertip.step``); reported: mean, median, 99th percentile and largest step,
+the steps over the 1 ms budget, and the orientation rebuilds (theta_eff crossing into a bundle not cached).
+The largest step matters in the node: a step longer than the period is an overrun.
+
+``--json`` writes the numbers, ``--before-json`` adds a before column from such a file (written by this script
+run on an earlier commit: ``PYTHONPATH=<worktree of that commit> python bench/fingerpad_step.py --json b.json``).
+
+    python bench/fingerpad_step.py [--repeats 3] [--out bench/FINGERPAD_STEP.md] [--json out.json]
+        [--before-json before.json --before-label <commit>]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fingertip_sim import calibration
+from fingertip_sim.fingerpad_study import slide_scene
+from fingertip_sim.model.config import FingertipConfig
+from fingertip_sim.model.fingertip import Fingertip
+from fingertip_sim.scene import ScenePlayer
+from fingertip_sim.stage import Stage
+
+DT = 1.0e-3
+PARAMS = Path(__file__).resolve().parents[1] / "config" / "human_index.yaml"
+RUNS = ((0.0, "radial"), (0.0, "ulnar"), (30.0, "radial"), (30.0, "ulnar"))
+
+
+def config() -> FingertipConfig:
+    return calibration.read_ros_yaml(PARAMS, FingertipConfig(shape="fingerpad", tier="bundle"))
+
+
+def timed_run(cfg: FingertipConfig, theta_deg: float, direction: str) -> dict[str, Any]:
+    """One scene stepped as ``offline.run_scene`` steps it; per-step wall times [us]."""
+    scene = slide_scene(theta_deg, direction)
+    model = Fingertip(cfg)
+    stage = Stage(max_depth=model.max_depth)
+    scene.check(stage)
+    player = ScenePlayer(scene)
+    n_steps = round(scene.duration / DT)
+    times = np.empty(n_steps)
+    normal = 0.0
+    for k in range(n_steps):
+        player.apply(stage, k * DT)
+        s_in = stage.step(DT, normal)
+        t0 = time.perf_counter_ns()
+        state = model.step(s_in, DT)
+        times[k] = (time.perf_counter_ns() - t0) * 1e-3
+        normal = state.normal_force
+    return {"theta_deg": theta_deg, "direction": direction, "steps": n_steps, "times_us": times.tolist(),
+            "rebuilds": getattr(model.solver, "orientation_rebuilds", None), "contact_nodes": int(state.n_contact)}
+
+
+def summary(times: list[float]) -> dict[str, float]:
+    t = np.asarray(times)
+    return {"mean": float(np.mean(t)), "median": float(np.median(t)), "p99": float(np.percentile(t, 99)),
+            "max": float(np.max(t)), "over_budget": int(np.count_nonzero(t > DT * 1e6))}
+
+
+def measure(repeats: int) -> list[dict[str, Any]]:
+    cfg = config()
+    timed_run(cfg, 30.0, "ulnar")  # numba kernels from the cache or compiled, outside the timing
+    out = []
+    for theta, direction in RUNS:
+        runs = [timed_run(cfg, theta, direction) for _ in range(repeats)]
+        best = min(runs, key=lambda r: statistics.mean(r["times_us"]))
+        stats = [summary(r["times_us"]) for r in runs]
+        row = {k: statistics.median(s[k] for s in stats) for k in stats[0]}
+        row.update(theta_deg=theta, direction=direction, steps=best["steps"], rebuilds=best["rebuilds"],
+                   contact_nodes=best["contact_nodes"], best_mean=summary(best["times_us"])["mean"])
+        out.append(row)
+    return out
+
+
+def lines(rows: list[dict[str, Any]], before: list[dict[str, Any]] | None, before_label: str,
+          repeats: int) -> list[str]:
+    cfg = config()
+    head = [
+        "# Fingerpad per-step cost (bench/fingerpad_step.py)",
+        "",
+        f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}; shared machine (other jobs may run).",
+        f"Model: `config/human_index.yaml` (tier `{cfg.tier}`, shape `{cfg.shape}`, node spacing "
+        f"{cfg.node_spacing * 1e3:g} mm, friction `{cfg.friction_law}`, roll compliance {cfg.roll_compliance:.3g} "
+        f"rad/(N m)), stepped through `Fingertip.step` with the stage in force control, dt = {DT * 1e3:g} ms. "
+        "Scene: seed 001's protocol (`fingerpad_study.slide_scene`: rotate, press to 1 N, 1 s hold, slide 12 mm "
+        f"at 20 mm/s). Each cell is the median over {repeats} runs of that run's statistic; a step above 1 ms is "
+        "an overrun at the node's default 1 kHz.",
+        "",
+    ]
+    cols = "| rotation | direction | steps | contact nodes | rebuilds | mean step | median | p99 | max | > 1 ms |"
+    sep = "|---|---|---|---|---|---|---|---|---|---|"
+    if before:
+        cols += f" mean before ({before_label}) | max before | speed-up (mean) |"
+        sep += "---|---|---|"
+    body = [cols, sep]
+    for i, r in enumerate(rows):
+        cells = (f"| {r['theta_deg']:g} deg | {r['direction']} | {r['steps']} | {r['contact_nodes']} | "
+                 f"{r['rebuilds'] if r['rebuilds'] is not None else '—'} | {r['mean']:.0f} us | "
+                 f"{r['median']:.0f} us | {r['p99']:.0f} us | {r['max']:.0f} us | {r['over_budget']:.0f} |")
+        if before:
+            b = before[i]
+            cells += f" {b['mean']:.0f} us | {b['max']:.0f} us | {b['mean'] / r['mean']:.2f}x |"
+        body.append(cells)
+    means = [r["mean"] for r in rows]
+    tail = ["", f"Mean over the four runs: {statistics.mean(means):.0f} us per step "
+            f"(real-time factor {1e3 / statistics.mean(means):.2f} at 1 kHz)."]
+    if before:
+        tail[-1] += f" Before: {statistics.mean(b['mean'] for b in before):.0f} us."
+    return head + body + tail
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--before-json", default=None)
+    ap.add_argument("--before-label", default="before")
+    args = ap.parse_args(argv)
+    rows = measure(args.repeats)
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+    before = json.loads(Path(args.before_json).read_text()) if args.before_json else None
+    text = "\n".join(lines(rows, before, args.before_label, args.repeats)) + "\n"
+    sys.stdout.write(text)
+    if args.out:
+        Path(args.out).write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
