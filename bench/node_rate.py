@@ -6,8 +6,11 @@ Not a unit test; run it by hand and commit its output (``bench/NODE_RATE.md``)::
 
 For each physics/wrench rate (1 kHz and 2.5 kHz by default) it starts ``fingertip_node`` (default
 hemisphere and tier, resolved as ``ros2 run`` resolves it), presses to 1 mm and slides back and forth
-at 5 mm/s (so the contact keeps changing between stick and slip), subscribes to ``~/wrench`` and to
-``~/contact/nodes`` (so the node cloud is built at its 100 Hz) from this process, and over the
+at 5 mm/s (so the contact keeps changing between stick and slip); then the calibrated fingerpad
+(``--params-file config/human_index.yaml``) at 1 kHz through seed 001's protocol (30 deg, 1 N by force
+control, 20 mm/s back and forth: the finger keeps rolling, so its contact keeps re-sorting). It
+subscribes to ``~/wrench`` and to ``~/contact/nodes`` (so the node cloud is built at its 100 Hz) from
+this process, and over the
 measurement window reports the achieved rate at the subscriber vs nominal, the 99th-percentile
 inter-arrival interval, messages lost, and the node's own diagnostics (real-time factor, overruns).
 Start-up: process start to first wrench here, cold (empty NUMBA_CACHE_DIR) and warm (same cache).
@@ -18,6 +21,7 @@ Start-up: process start to first wrench here, cold (empty NUMBA_CACHE_DIR) and w
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import random
@@ -27,6 +31,7 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -41,6 +46,7 @@ from fingertip_sim.demo import node_executable
 from fingertip_sim.model.config import FingertipConfig
 
 NS = "/fingertip_node"
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @dataclass
@@ -76,6 +82,8 @@ class Probe(Node):
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QoSProfile(depth=10))
         self.depth = self.create_publisher(Float64, f"{NS}/cmd/depth", QoSProfile(depth=10))
         self.velocity = self.create_publisher(Float64, f"{NS}/cmd/velocity", QoSProfile(depth=10))
+        self.force = self.create_publisher(Float64, f"{NS}/cmd/normal_force", QoSProfile(depth=10))
+        self.orientation = self.create_publisher(Float64, f"{NS}/cmd/orientation", QoSProfile(depth=10))
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         if self.recording:
@@ -100,8 +108,11 @@ def spin_for(node: Node, seconds: float) -> None:
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
-def start_node(params: dict[str, object], env: dict[str, str]) -> subprocess.Popen[bytes]:
+def start_node(params: dict[str, object], env: dict[str, str], params_file: Path | None = None
+               ) -> subprocess.Popen[bytes]:
     args = [node_executable(), "--ros-args"]
+    if params_file is not None:
+        args += ["--params-file", str(params_file)]
     for k, v in params.items():
         args += ["-p", f"{k}:={v}"]
     return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -137,33 +148,57 @@ def startup_time(cache_dir: str) -> float:
         probe.destroy_node()
 
 
-def measure_rate(rate: int, seconds: float, tier: str) -> RateResult:
+@dataclass(frozen=True)
+class Motion:
+    """What the benchmark commands: a press (depth or force control), then a slide reversed every stroke."""
+
+    label: str
+    params_file: Path | None
+    press: tuple[str, float]  # ~/cmd/<kind>, value
+    speed: float  # m/s
+    stroke: float  # s between reversals
+    orientation: float = 0.0  # rad
+
+
+HEMISPHERE = Motion("hemisphere", None, ("depth", 1.0e-3), 5.0e-3, 5.0)  # +-12.5 mm, well inside the travel
+# seed 001's protocol on the calibrated finger (config/human_index.yaml): 30 deg, 1 N by force control, 20 mm/s
+# over +-6 mm, so the finger keeps rolling and its contact re-sorting (the fingerpad's costly steps)
+FINGERPAD = Motion("fingerpad (human_index.yaml)", ROOT / "config" / "human_index.yaml", ("normal_force", 1.0),
+                   20.0e-3, 0.6, math.radians(30.0))
+
+
+def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHERE) -> RateResult:
     probe = Probe()
     params: dict[str, object] = {"rate": rate, "wrench_rate": rate, "cloud_rate": 100, "start_wait": 10.0}
     params["model.tier"] = tier
-    proc = start_node(params, dict(os.environ))
+    proc = start_node(params, dict(os.environ), motion.params_file)
     try:
         while not probe.arrivals:
             rclpy.spin_once(probe, timeout_sec=0.01)
             if proc.poll() is not None:
                 raise SystemExit(f"node exited with {proc.returncode}")
-        while probe.depth.get_subscription_count() == 0 or probe.velocity.get_subscription_count() == 0:
+        pubs = (probe.depth, probe.velocity, probe.force, probe.orientation)
+        while any(pub.get_subscription_count() == 0 for pub in pubs):
             rclpy.spin_once(probe, timeout_sec=0.01)
-        probe.depth.publish(Float64(data=1.0e-3))
+        if motion.orientation:
+            probe.orientation.publish(Float64(data=motion.orientation))
+            spin_for(probe, 1.0)
+        kind, value = motion.press
+        (probe.depth if kind == "depth" else probe.force).publish(Float64(data=value))
         spin_for(probe, 1.0)
         direction = 1.0
-        probe.velocity.publish(Float64(data=5.0e-3))
-        spin_for(probe, 1.0)  # warm-up: first slip
+        probe.velocity.publish(Float64(data=motion.speed))
+        spin_for(probe, min(1.0, motion.stroke / 2.0))  # warm-up: first slip
         probe.recording = True
         probe.arrivals.clear()
         end = time.monotonic() + seconds
-        next_flip = time.monotonic() + 2.5
+        next_flip = time.monotonic() + motion.stroke / 2.0
         while time.monotonic() < end:
-            rclpy.spin_once(probe, timeout_sec=0.01)
-            if time.monotonic() >= next_flip:  # +-12.5 mm about the start, well inside the travel
+            rclpy.spin_once(probe, timeout_sec=0.001)
+            if time.monotonic() >= next_flip:
                 direction = -direction
-                probe.velocity.publish(Float64(data=direction * 5.0e-3))
-                next_flip += 5.0
+                probe.velocity.publish(Float64(data=direction * motion.speed))
+                next_flip += motion.stroke
         probe.recording = False
         spin_for(probe, 1.2)  # one more diagnostics message
     finally:
@@ -196,8 +231,10 @@ def measure_rate(rate: int, seconds: float, tier: str) -> RateResult:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0, help="measurement window per rate [s]")
-    parser.add_argument("--rates", type=int, nargs="+", default=[1000, 2500])
-    parser.add_argument("--tiers", nargs="+", default=["bundle", "surface"], help="model.tier values to measure")
+    parser.add_argument("--rates", type=int, nargs="*", default=[1000, 2500])
+    parser.add_argument("--tiers", nargs="*", default=["bundle", "surface"], help="model.tier values to measure")
+    parser.add_argument("--fingerpad-rates", type=int, nargs="*", default=[1000],
+                        help="rates for the calibrated fingerpad (bundle tier, seed 001's protocol); none to skip")
     parser.add_argument("--warm-runs", type=int, default=2)
     parser.add_argument("--out", default=None, help="write the Markdown report here")
     parser.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one in 210-232)")
@@ -214,24 +251,28 @@ def main() -> int:
         f"{os.cpu_count()} cores, Python {platform.python_version()}; shared machine (other jobs may run).",
         f"Node: default {cfg.shape} (radius {cfg.radius * 1e3:g} mm, node spacing {cfg.node_spacing * 1e3:g} mm), "
         "tiers as in the table (the default is `" + cfg.tier + "`), pressed 1 mm and slid back and forth at 5 mm/s; "
-        "`~/contact/nodes` at 100 Hz with a "
+        "fingerpad: `config/human_index.yaml` (its own node spacing), turned to 30 deg, pressed to 1 N by force "
+        "control and slid back and forth over 12 mm at 20 mm/s (seed 001's protocol; it keeps rolling, so its "
+        "contact keeps re-sorting). `~/contact/nodes` at 100 Hz with a "
         "subscriber; the subscriber is this benchmark, another process (rclpy, single-threaded executor).",
         "",
         "## ~/wrench at the subscriber",
         "",
-        "| tier | nominal | window | received | expected (from stamps) | achieved rate | vs nominal | p50 interval "
-        "| p99 interval | max interval | clouds | node RTF | node overruns / steps | contact nodes |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| scene | tier | nominal | window | received | expected (from stamps) | achieved rate | vs nominal "
+        "| p50 interval | p99 interval | max interval | clouds | node RTF | node overruns / steps | contact nodes |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for tier in args.tiers:
-        for rate in args.rates:
-            r = measure_rate(rate, args.seconds, tier)
-            print(r, flush=True)
-            lines.append(
-                f"| `{tier}` | {rate} Hz | {r.seconds:.1f} s | {r.received} | {r.expected} | {r.achieved_hz:.1f} Hz "
-                f"| {100 * (r.achieved_hz / rate - 1):+.2f} % | {r.p50_ms:.3f} ms | {r.p99_ms:.3f} ms "
-                f"| {r.max_ms:.2f} ms | {r.clouds} | {r.rtf} | {r.overruns} / {r.steps} | {r.n_contact} |"
-            )
+    runs = [(HEMISPHERE, tier, rate) for tier in args.tiers for rate in args.rates]
+    runs += [(FINGERPAD, "bundle", rate) for rate in args.fingerpad_rates]
+    for motion, tier, rate in runs:
+        r = measure_rate(rate, args.seconds, tier, motion)
+        print(r, flush=True)
+        lines.append(
+            f"| {motion.label} | `{tier}` | {rate} Hz | {r.seconds:.1f} s | {r.received} | {r.expected} "
+            f"| {r.achieved_hz:.1f} Hz | {100 * (r.achieved_hz / rate - 1):+.2f} % | {r.p50_ms:.3f} ms "
+            f"| {r.p99_ms:.3f} ms | {r.max_ms:.2f} ms | {r.clouds} | {r.rtf} | {r.overruns} / {r.steps} "
+            f"| {r.n_contact} |"
+        )
     with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
         cold = startup_time(cache)
         warm = [startup_time(cache) for _ in range(args.warm_runs)]

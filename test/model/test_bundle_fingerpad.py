@@ -186,3 +186,20 @@ def test_orientation_cache_size_does_not_change_a_run(monkeypatch: pytest.Monkey
     roomy = run()
     monkeypatch.setattr(tier, "_BUNDLE_CACHE", 2)
     assert run() == roomy
+
+
+def test_turning_off_the_plate_builds_no_orientation() -> None:
+    """Out of contact nothing touches at any orientation: the finger turns without a re-sort per step, and the
+    first press at the new orientation is that orientation's contact."""
+    cfg = pad(bulk_stiffness=0.0)
+    ft = Fingertip(cfg)
+    theta = math.radians(30.0)
+    for k in range(1, 601):
+        s = ft.step(StageInput(depth=-1.0e-3, theta=theta * k / 600), DT)
+        assert s.n_contact == 0
+    assert ft.solver.orientation_rebuilds == 0  # type: ignore[attr-defined]
+    s = ft.step(StageInput(depth=0.8e-3, theta=theta), DT)
+    assert ft.solver.orientation_rebuilds == 1  # type: ignore[attr-defined]
+    ref = build_bundle(cfg, round(theta / THETA_RESOLUTION) * THETA_RESOLUTION)
+    assert s.n_contact == ref.n_in_contact(0.8e-3)
+    assert s.normal_force == pytest.approx(ref.normal_force(0.8e-3), rel=1e-12)

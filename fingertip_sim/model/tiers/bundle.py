@@ -525,7 +525,7 @@ class _FingerpadPath:
         self.q = c.tissue_exponent
         self._cache: dict[int, _Oriented] = {}
         self._touch_points: dict[int, tuple[float, float]] = {}
-        self._spare: dict[int, FloatArray] = {}  # buffers of evicted orientations, by node count
+        self._spare: list[FloatArray] = []  # memory blocks of evicted orientations
         self._lattice = FingerpadLattice(c)
         self.rebuilds = 0  # orientations built (cache misses): each a contact re-sort in the step that needs it
         self._bundle: Bundle | None = bundle
@@ -566,9 +566,12 @@ class _FingerpadPath:
             s = self._lattice.sorted_nodes(theta, self._current.cells)  # the sort starts from the current order
             self.rebuilds += 1
             shape, cells = s.shape, s.cells
-            # an evicted orientation's buffer of the same size if there is one: a fresh one costs page faults
+            # in an evicted orientation's memory if there is one (a fresh buffer costs page faults): every
+            # orientation's buffer is the front of a block that holds the whole lattice, so any fits
+            n = s.x.shape[0]
+            block = self._spare.pop() if self._spare else np.empty(N_ROWS * self._lattice.size)
             buf = _packed(s.x, s.y, s.gap, s.area, s.k_normal, s.k_tangential, s.length,
-                          self._spare.pop(s.x.shape[0], None))
+                          block[: N_ROWS * n].reshape(N_ROWS, n))
         else:
             shape, cells, buf = bundle.shape, self._lattice.cells(bundle)[bundle.order], self.solver._buf
         row_of = np.full(self._lattice.size, -1, dtype=np.int64)
@@ -616,8 +619,9 @@ class _FingerpadPath:
         if new is None:
             new = self._make(key * THETA_RESOLUTION)
             if len(self._cache) >= _BUNDLE_CACHE:
-                evicted = self._cache.pop(next(iter(self._cache)))
-                self._spare[evicted.size] = evicted.buf
+                evicted = self._cache.pop(next(iter(self._cache))).buf.base
+                if evicted is not None:  # not the solver's first buffer, which is a block of its own
+                    self._spare.append(evicted)
         self._cache[key] = new  # most recent last
         self._current = new
         self._key_now = key
@@ -655,10 +659,13 @@ class _FingerpadPath:
                                         x_prev - x_held)
         else:
             theta_eff = theta
-        new, old = self._orient(theta_eff)
         delta = stage.depth
         if self.roll > 0.0:  # the roll is about the held axis: the touch point moves by H(theta_eff) - H(theta)
             delta += self._axis_height(theta_eff) - self._axis_height(theta)
+        if delta > 0.0:
+            new, old = self._orient(theta_eff)
+        else:  # nothing touches at any orientation: no re-sort while the finger turns off the plate
+            new = old = self._current
         if delta <= 0.0 or math.isinf(self.k_bulk):
             if delta >= new.d_max:
                 raise ValueError(
