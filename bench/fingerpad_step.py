@@ -10,7 +10,8 @@ the steps over the 1 ms budget, and the orientation rebuilds (theta_eff crossing
 The largest step matters in the node: a step longer than the period is an overrun.
 
 ``--json`` writes the numbers, ``--before-json`` adds a before column from such a file (written by this script
-run on an earlier commit: ``PYTHONPATH=<worktree of that commit> python bench/fingerpad_step.py --json b.json``).
+run on an earlier commit: ``PYTHONPATH=<worktree of that commit> python bench/fingerpad_step.py --json b.json``;
+the committed table's is ``bench/fingerpad_step_9acdd9d.json``).
 
     python bench/fingerpad_step.py [--repeats 3] [--out bench/FINGERPAD_STEP.md] [--json out.json]
         [--before-json before.json --before-label <commit>]
@@ -88,7 +89,7 @@ def measure(repeats: int) -> list[dict[str, Any]]:
     return out
 
 
-def lines(rows: list[dict[str, Any]], before: list[dict[str, Any]] | None, before_label: str,
+def lines(rows: list[dict[str, Any]], before: list[dict[str, Any]] | None, before_label: str, before_path: str,
           repeats: int) -> list[str]:
     cfg = config()
     head = [
@@ -122,7 +123,8 @@ def lines(rows: list[dict[str, Any]], before: list[dict[str, Any]] | None, befor
     tail = ["", f"Mean over the four runs: {statistics.mean(means):.0f} us per step "
             f"(real-time factor {1e3 / statistics.mean(means):.2f} at 1 kHz)."]
     if before:
-        tail[-1] += f" Before: {statistics.mean(b['mean'] for b in before):.0f} us."
+        tail[-1] += (f" Before ({before_label}, the same script run on that commit; its numbers: "
+                     f"`{before_path}`): {statistics.mean(b['mean'] for b in before):.0f} us.")
     return head + body + tail
 
 
@@ -138,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
     before = json.loads(Path(args.before_json).read_text()) if args.before_json else None
-    text = "\n".join(lines(rows, before, args.before_label, args.repeats)) + "\n"
+    text = "\n".join(lines(rows, before, args.before_label, args.before_json or "", args.repeats)) + "\n"
     sys.stdout.write(text)
     if args.out:
         Path(args.out).write_text(text)

@@ -65,10 +65,12 @@ class RateResult:
     overruns: str
     steps: str
     n_contact: str
+    step_mean_us: str
+    step_max_us: str
 
 
 class Probe(Node):
-    def __init__(self) -> None:
+    def __init__(self, commands: tuple[str, ...] = ("depth", "velocity")) -> None:
         super().__init__("fingertip_bench")
         self.arrivals: list[int] = []
         self.stamps: list[int] = []
@@ -80,10 +82,9 @@ class Probe(Node):
         self.create_subscription(WrenchStamped, f"{NS}/wrench", self._on_wrench, qos)
         self.create_subscription(PointCloud2, f"{NS}/contact/nodes", self._on_cloud, QoSProfile(depth=10))
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QoSProfile(depth=10))
-        self.depth = self.create_publisher(Float64, f"{NS}/cmd/depth", QoSProfile(depth=10))
-        self.velocity = self.create_publisher(Float64, f"{NS}/cmd/velocity", QoSProfile(depth=10))
-        self.force = self.create_publisher(Float64, f"{NS}/cmd/normal_force", QoSProfile(depth=10))
-        self.orientation = self.create_publisher(Float64, f"{NS}/cmd/orientation", QoSProfile(depth=10))
+        # only the command topics a run uses: each publisher's QoS events join the wait set, and two more made
+        # this single-threaded subscriber lose 6 % of the wrenches at 2.5 kHz
+        self.cmd = {kind: self.create_publisher(Float64, f"{NS}/cmd/{kind}", QoSProfile(depth=10)) for kind in commands}
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         if self.recording:
@@ -168,7 +169,7 @@ FINGERPAD = Motion("fingerpad (human_index.yaml)", ROOT / "config" / "human_inde
 
 
 def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHERE) -> RateResult:
-    probe = Probe()
+    probe = Probe((motion.press[0], "velocity") + (("orientation",) if motion.orientation else ()))
     params: dict[str, object] = {"rate": rate, "wrench_rate": rate, "cloud_rate": 100, "start_wait": 10.0}
     params["model.tier"] = tier
     proc = start_node(params, dict(os.environ), motion.params_file)
@@ -177,27 +178,26 @@ def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHE
             rclpy.spin_once(probe, timeout_sec=0.01)
             if proc.poll() is not None:
                 raise SystemExit(f"node exited with {proc.returncode}")
-        pubs = (probe.depth, probe.velocity, probe.force, probe.orientation)
-        while any(pub.get_subscription_count() == 0 for pub in pubs):
+        while any(pub.get_subscription_count() == 0 for pub in probe.cmd.values()):
             rclpy.spin_once(probe, timeout_sec=0.01)
         if motion.orientation:
-            probe.orientation.publish(Float64(data=motion.orientation))
+            probe.cmd["orientation"].publish(Float64(data=motion.orientation))
             spin_for(probe, 1.0)
         kind, value = motion.press
-        (probe.depth if kind == "depth" else probe.force).publish(Float64(data=value))
+        probe.cmd[kind].publish(Float64(data=value))
         spin_for(probe, 1.0)
         direction = 1.0
-        probe.velocity.publish(Float64(data=motion.speed))
+        probe.cmd["velocity"].publish(Float64(data=motion.speed))
         spin_for(probe, min(1.0, motion.stroke / 2.0))  # warm-up: first slip
         probe.recording = True
         probe.arrivals.clear()
         end = time.monotonic() + seconds
         next_flip = time.monotonic() + motion.stroke / 2.0
         while time.monotonic() < end:
-            rclpy.spin_once(probe, timeout_sec=0.001)
+            rclpy.spin_once(probe, timeout_sec=0.01)
             if time.monotonic() >= next_flip:
                 direction = -direction
-                probe.velocity.publish(Float64(data=direction * motion.speed))
+                probe.cmd["velocity"].publish(Float64(data=direction * motion.speed))
                 next_flip += motion.stroke
         probe.recording = False
         spin_for(probe, 1.2)  # one more diagnostics message
@@ -225,6 +225,8 @@ def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHE
         overruns=d.get("overruns", "?"),
         steps=d.get("steps", "?"),
         n_contact=d.get("n_contact", "?"),
+        step_mean_us=d.get("step_time_mean_us", "?"),
+        step_max_us=d.get("step_time_max_us", "?"),
     )
 
 
@@ -259,8 +261,9 @@ def main() -> int:
         "## ~/wrench at the subscriber",
         "",
         "| scene | tier | nominal | window | received | expected (from stamps) | achieved rate | vs nominal "
-        "| p50 interval | p99 interval | max interval | clouds | node RTF | node overruns / steps | contact nodes |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| p50 interval | p99 interval | max interval | clouds | node RTF | node overruns / steps "
+        "| node step time, mean / max (last diagnostics window) | contact nodes |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     runs = [(HEMISPHERE, tier, rate) for tier in args.tiers for rate in args.rates]
     runs += [(FINGERPAD, "bundle", rate) for rate in args.fingerpad_rates]
@@ -271,7 +274,7 @@ def main() -> int:
             f"| {motion.label} | `{tier}` | {rate} Hz | {r.seconds:.1f} s | {r.received} | {r.expected} "
             f"| {r.achieved_hz:.1f} Hz | {100 * (r.achieved_hz / rate - 1):+.2f} % | {r.p50_ms:.3f} ms "
             f"| {r.p99_ms:.3f} ms | {r.max_ms:.2f} ms | {r.clouds} | {r.rtf} | {r.overruns} / {r.steps} "
-            f"| {r.n_contact} |"
+            f"| {r.step_mean_us} / {r.step_max_us} us | {r.n_contact} |"
         )
     with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
         cold = startup_time(cache)

@@ -738,12 +738,14 @@ MODEL_NOTES = """
   (1 - c/l0)^q with its stored energy), the bulk compliance in series (stage depth -> pad depth by
   `tissue.local_depth`, as in the calibration's forward model; the facade's depth limit is the stage
   depth of 50 N), the orientation live from `StageInput.theta` (`~/cmd/orientation`: the contact set
-  rebuilt and re-sorted per theta, cached at 0.05 deg resolution, state carried by lattice index) and
+  rebuilt and re-sorted per theta while anything touches, cached at 0.05 deg resolution, state carried by
+  lattice cell; `bundle.FingerpadLattice` evaluates the section once per lattice column) and
   the torsional roll theta_eff = theta + c_roll M_roll from the previous step's tangential and normal
   force (the normal force's moment about the held axis, through the touch point's shift, resists the
-  roll; see the sliding section below). Cost: about 0.7 ms per step at the default 0.25 mm spacing through seed 001's
-  sliding scene (the bulk solve and the bundle rebuilds while theta_eff moves), so the node is not real
-  time on this path above about 1 kHz; the default hemisphere's step is unchanged. The `lumped`,
+  roll; see the sliding section below). Cost (bench/FINGERPAD_STEP.md): 0.17-0.28 ms per step on average
+  at the default 0.25 mm spacing through seed 001's sliding scene (4.3x real time; a step that builds a
+  new orientation while theta_eff moves about 1 ms); the node holds 1 kHz on it with about a fifth of the
+  steps caught up after an overrun (bench/NODE_RATE.md). The `lumped`,
   `surface` and `seed` tiers do not implement the fingerpad (nor the tissue law) and refuse
   `shape = fingerpad` with a ConfigError naming the `bundle` tier (`tiers.check_support`). The normal-loading results
   above come from the calibration's forward model (`calibration.NormalResponse`: bundle geometry +
