@@ -154,17 +154,50 @@ def _evaluated_bundle(config: FingertipConfig, shape: Shape) -> Bundle:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SortedNodes:
-    """A fingerpad's cantilevers at one orientation in gap order (row j: the j-th to touch), SI units."""
+    """A fingerpad's cantilevers at one orientation in gap order (row j: the j-th to touch), SI units.
+
+    Only the cells and gaps are per node; the rest depends on the lattice column (``col``) or row alone, so it is
+    kept per column and gathered when asked (a cached orientation then costs 12 bytes per node).
+    """
 
     shape: Shape
-    cells: IntArray  # the lattice cell of each row: the same cantilever at every orientation
-    x: FloatArray
-    y: FloatArray
+    cells: npt.NDArray[np.int32]  # the lattice cell of each row: the same cantilever at every orientation
+    col: npt.NDArray[np.int32]  # its lattice column
     gap: FloatArray  # ascending
-    length: FloatArray
-    area: FloatArray
-    k_normal: FloatArray
-    k_tangential: FloatArray
+    xs: FloatArray  # per lattice column: x [m]
+    y_of_cell: FloatArray  # per cell: y [m] (a lattice constant)
+    length_col: FloatArray  # per column: natural length [m]
+    k_normal_col: FloatArray  # per column [N/m]
+    k_tangential_col: FloatArray  # per column [N/m]
+    tile: float  # every node's area [m^2]
+
+    @property
+    def size(self) -> int:
+        return int(self.cells.shape[0])
+
+    @property
+    def x(self) -> FloatArray:
+        return np.asarray(self.xs[self.col])
+
+    @property
+    def y(self) -> FloatArray:
+        return np.asarray(self.y_of_cell[self.cells])
+
+    @property
+    def length(self) -> FloatArray:
+        return np.asarray(self.length_col[self.col])
+
+    @property
+    def area(self) -> FloatArray:
+        return np.full(self.cells.shape, self.tile)
+
+    @property
+    def k_normal(self) -> FloatArray:
+        return np.asarray(self.k_normal_col[self.col])
+
+    @property
+    def k_tangential(self) -> FloatArray:
+        return np.asarray(self.k_tangential_col[self.col])
 
 
 class FingerpadLattice:
@@ -191,15 +224,16 @@ class FingerpadLattice:
         self._xs = np.arange(-nx, nx + 1, dtype=np.float64) * h
         self._ys = np.arange(-ny, ny + 1, dtype=np.float64) * h
         col, row = np.meshgrid(np.arange(self._xs.shape[0]), np.arange(self._ys.shape[0]), indexing="ij")
-        self._col = col.ravel()  # the grid in cell order: cell = col * rows + row
+        self._col = col.ravel().astype(np.int32)  # the grid in cell order: cell = col * rows + row
         self._row = row.ravel()
+        self._gy = self._ys[self._row]
         g_long = fingerpad_of(config, 0.0).longitudinal_gap(self._ys)
         self._kept_rows = np.flatnonzero(np.isfinite(g_long))
         self._g_long = g_long[self._row]
         self._tile = _tile(shape, h)
         self.size = int(self._col.shape[0])
 
-    def sorted_nodes(self, theta: float, near: IntArray | None = None) -> SortedNodes:
+    def sorted_nodes(self, theta: float, near: npt.NDArray[np.int32] | None = None) -> SortedNodes:
         """The cantilevers at orientation ``theta`` [rad] in gap order.
 
         ``near``: the ``cells`` of another orientation, nearby. Its gap order is nearly this one (orientations
@@ -228,14 +262,13 @@ class FingerpadLattice:
                 order = start
         if order is None:
             order = np.argsort(gap, kind="stable").astype(np.int64)
-        cells = cells[order]
-        col = self._col[cells]
+        cells = cells[order].astype(np.int32)
         with np.errstate(invalid="ignore"):  # columns off the section, gathered by no node
             k_normal, k_tangential = _stiffness(self.config, shape, self.config.youngs_modulus * factor,
                                                 np.full(thickness.shape, self._tile), thickness)
-        return SortedNodes(shape=shape, cells=cells, x=self._xs[col], y=self._ys[self._row[cells]], gap=gap[order],
-                           length=thickness[col], area=np.full(cells.shape, self._tile), k_normal=k_normal[col],
-                           k_tangential=k_tangential[col])
+        return SortedNodes(shape=shape, cells=cells, col=self._col[cells], gap=gap[order], xs=self._xs,
+                           y_of_cell=self._gy, length_col=thickness, k_normal_col=k_normal,
+                           k_tangential_col=k_tangential, tile=self._tile)
 
     def at(self, theta: float) -> Bundle:
         """The bundle at orientation ``theta`` [rad]: ``sorted_nodes`` with the nodes in cell order."""

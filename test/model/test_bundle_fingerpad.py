@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fingertip_sim import calibration as cal
@@ -134,13 +135,13 @@ def test_roll_lifts_the_trailing_edge_and_sets_the_sign_of_the_area_change() -> 
     for sign in (1.0, -1.0):
         ft = Fingertip(pad(roll_compliance=5.0, mu_static=1.0, mu_kinetic=1.0))
         s0 = ft.step(StageInput(depth=2.0e-3, theta=math.radians(45.0)), DT)
-        b0 = ft.solver._pad._current.buf  # type: ignore[attr-defined]
-        before = {(round(x * 1e4), round(y * 1e4)) for x, y in zip(b0[0, : s0.n_contact], b0[1, : s0.n_contact],
+        b0 = ft.solver._pad._current.nodes  # type: ignore[attr-defined]
+        before = {(round(x * 1e4), round(y * 1e4)) for x, y in zip(b0.x[: s0.n_contact], b0.y[: s0.n_contact],
                                                                    strict=True)}
         for k in range(1, 80):
             s = ft.step(StageInput(depth=2.0e-3, x=sign * 1e-4 * k, theta=math.radians(45.0)), DT)
-        b1 = ft.solver._pad._current.buf  # type: ignore[attr-defined]
-        after = {(round(x * 1e4), round(y * 1e4)) for x, y in zip(b1[0, : s.n_contact], b1[1, : s.n_contact],
+        b1 = ft.solver._pad._current.nodes  # type: ignore[attr-defined]
+        after = {(round(x * 1e4), round(y * 1e4)) for x, y in zip(b1.x[: s.n_contact], b1.y[: s.n_contact],
                                                                   strict=True)}
         areas[sign] = s.contact_area / s0.contact_area - 1.0
         # radial: nodes that touched at onset leave the plate (the roll lifts part of the contact);
@@ -203,3 +204,19 @@ def test_turning_off_the_plate_builds_no_orientation() -> None:
     ref = build_bundle(cfg, round(theta / THETA_RESOLUTION) * THETA_RESOLUTION)
     assert s.n_contact == ref.n_in_contact(0.8e-3)
     assert s.normal_force == pytest.approx(ref.normal_force(0.8e-3), rel=1e-12)
+
+
+def test_a_switched_orientation_packs_as_its_bundle() -> None:
+    """The kernel's buffer after a change of theta (filled from the orientation's per-column values) has the
+    constant rows of that orientation's bundle, to the bit."""
+    from fingertip_sim.model.tiers import bundle as tier
+
+    cfg = pad(bulk_stiffness=0.0)
+    ft = Fingertip(cfg)
+    press(ft, 0.8e-3, 0.0)
+    for theta in (0.3, -0.2, 0.3):
+        press(ft, 0.8e-3, theta)
+        ref = tier.packed_nodes(build_bundle(cfg, round(theta / THETA_RESOLUTION) * THETA_RESOLUTION))
+        buf = ft.solver._buf  # type: ignore[attr-defined]
+        for r in (tier.R_X, tier.R_Y, tier.R_GAP, tier.R_AREA, tier.R_KN, tier.R_KT, tier.R_INV_KT, tier.R_L0):
+            assert np.array_equal(buf[r], ref[r]), r

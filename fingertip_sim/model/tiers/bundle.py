@@ -54,9 +54,10 @@ import dataclasses
 import math
 
 import numpy as np
+import numpy.typing as npt
 from numba import njit
 
-from fingertip_sim.model.bundle import Bundle, FingerpadLattice
+from fingertip_sim.model.bundle import Bundle, FingerpadLattice, SortedNodes
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingerpad import effective_theta, lowest_point, section_angle
 from fingertip_sim.model.friction import (
@@ -87,7 +88,6 @@ from fingertip_sim.model.state import (
     BoolArray,
     ContactState,
     FloatArray,
-    IntArray,
     NodeArrays,
     Phase,
     StageInput,
@@ -109,7 +109,9 @@ N_ROWS = 21
 C_NSTATE, C_BASE, C_SENSOR, C_Q, C_DT, C_WRITE, C_SHEAR, C_SHRINK = range(N_PARAMS, N_PARAMS + 8)
 PHASES = tuple(Phase)
 THETA_RESOLUTION = math.radians(0.05)  # fingerpad: orientations closer than this share one bundle [rad]
-_BUNDLE_CACHE = 48  # fingerpad: bundles kept per solver (LRU)
+# fingerpad: orientations kept per solver (LRU; ~70 kB each at 0.25 mm): 12.8 deg of roll at THETA_RESOLUTION,
+# so sliding back and forth re-sorts only while the roll first reaches an orientation
+_BUNDLE_CACHE = 256
 MAX_PAD_FORCE = 50.0  # fingerpad with bulk compliance: the facade's depth limit is the stage depth of this force [N]
 
 
@@ -484,33 +486,61 @@ def packed_nodes(bundle: Bundle) -> FloatArray:
 
 
 def _packed(x: FloatArray, y: FloatArray, gap: FloatArray, area: FloatArray, k_normal: FloatArray,
-            k_tangential: FloatArray, length: FloatArray, out: FloatArray | None = None) -> FloatArray:
-    """The kernel buffer of nodes given in gap order (in ``out`` if given, of shape (N_ROWS, N))."""
-    if out is None:
-        buf = np.zeros((N_ROWS, x.shape[0]))
-    else:
-        buf = out
-        buf.fill(0.0)
+            k_tangential: FloatArray, length: FloatArray) -> FloatArray:
+    """The kernel buffer of nodes given in gap order: the constant rows set, state rows zero."""
+    buf = np.zeros((N_ROWS, x.shape[0]))
     for r, values in ((R_X, x), (R_Y, y), (R_GAP, gap), (R_AREA, area), (R_KN, k_normal), (R_KT, k_tangential),
                       (R_INV_KT, 1.0 / k_tangential), (R_L0, length)):
         buf[r] = values
     return buf
 
 
+@njit(cache=True, nogil=True)
+def _fill_constants(buf: FloatArray, cells: npt.NDArray[np.int32], col: npt.NDArray[np.int32], gap: FloatArray,
+                    xs: FloatArray, y_of_cell: FloatArray, kn_col: FloatArray, kt_col: FloatArray,
+                    l0_col: FloatArray, tile: float) -> None:
+    """The constant rows of a fingerpad orientation's kernel buffer (``packed_nodes``'), from its per-column values."""
+    for i in range(gap.shape[0]):
+        c = col[i]
+        buf[R_X, i] = xs[c]
+        buf[R_Y, i] = y_of_cell[cells[i]]
+        buf[R_GAP, i] = gap[i]
+        buf[R_AREA, i] = tile
+        buf[R_KN, i] = kn_col[c]
+        buf[R_KT, i] = kt_col[c]
+        buf[R_INV_KT, i] = 1.0 / kt_col[c]
+        buf[R_L0, i] = l0_col[c]
+
+
 @dataclasses.dataclass
 class _Oriented:
-    """The fingerpad at one (quantised) orientation: its packed buffer and where each lattice cell's node is."""
+    """The fingerpad at one (quantised) orientation: its cantilevers in gap order and where each lattice cell's
+    node is. The kernel buffer (constants, state, outputs) is one working buffer for all orientations, filled
+    on a switch (``_FingerpadPath._working``), so a cached orientation is small (cells, gaps, two rows)."""
 
     theta: float
-    shape: Shape
-    buf: FloatArray
-    cells: IntArray  # the lattice cell of each row (gap order)
-    row_of: IntArray  # a lattice cell's row, -1 where this orientation has no node
+    nodes: SortedNodes  # cells and gaps per node, the rest per lattice column
+    row_of: npt.NDArray[np.int32]  # a lattice cell's row, -1 where this orientation has no node
     d_max: float  # the pad depth at which its first column is fully compressed [m]
+    # the normal law's rows of the nodes that can touch (the bulk solve's, every step)
+    k_normal: FloatArray
+    length: FloatArray
+
+    @property
+    def shape(self) -> Shape:
+        return self.nodes.shape
+
+    @property
+    def cells(self) -> npt.NDArray[np.int32]:
+        return self.nodes.cells
+
+    @property
+    def gap(self) -> FloatArray:
+        return self.nodes.gap
 
     @property
     def size(self) -> int:
-        return int(self.buf.shape[1])
+        return self.nodes.size
 
 
 class _FingerpadPath:
@@ -525,13 +555,15 @@ class _FingerpadPath:
         self.q = c.tissue_exponent
         self._cache: dict[int, _Oriented] = {}
         self._touch_points: dict[int, tuple[float, float]] = {}
-        self._spare: list[FloatArray] = []  # memory blocks of evicted orientations
         self._lattice = FingerpadLattice(c)
+        # the kernel's buffer for every orientation: (N_ROWS, n) views of the front of one block
+        self._block = np.zeros(N_ROWS * self._lattice.size)
         self.rebuilds = 0  # orientations built (cache misses): each a contact re-sort in the step that needs it
         self._bundle: Bundle | None = bundle
-        first = self._make(bundle.shape.theta, bundle)
+        first = self._make(bundle.shape.theta, first=True)
         self._cache[self._key(bundle.shape.theta)] = first
         self._current = first
+        solver._buf = self._working(first)
         self._key_now = self._key(bundle.shape.theta)
         self.last_force_x = 0.0
         self.last_force_z = 0.0
@@ -560,23 +592,24 @@ class _FingerpadPath:
         """H at the quantised ``theta`` (the orientation the bundles are built at) [m]."""
         return -self._touch(theta)[1]
 
-    def _make(self, theta: float, bundle: Bundle | None = None) -> _Oriented:
-        """The orientation ``theta``: from ``bundle`` (the solver's first, already packed) or built on the lattice."""
-        if bundle is None:
-            s = self._lattice.sorted_nodes(theta, self._current.cells)  # the sort starts from the current order
-            self.rebuilds += 1
-            shape, cells = s.shape, s.cells
-            # in an evicted orientation's memory if there is one (a fresh buffer costs page faults): every
-            # orientation's buffer is the front of a block that holds the whole lattice, so any fits
-            n = s.x.shape[0]
-            block = self._spare.pop() if self._spare else np.empty(N_ROWS * self._lattice.size)
-            buf = _packed(s.x, s.y, s.gap, s.area, s.k_normal, s.k_tangential, s.length,
-                          block[: N_ROWS * n].reshape(N_ROWS, n))
-        else:
-            shape, cells, buf = bundle.shape, self._lattice.cells(bundle)[bundle.order], self.solver._buf
-        row_of = np.full(self._lattice.size, -1, dtype=np.int64)
-        row_of[cells] = np.arange(cells.shape[0])
-        return _Oriented(theta, shape, buf, cells, row_of, float(np.min(buf[R_GAP] + buf[R_L0])))
+    def _make(self, theta: float, first: bool = False) -> _Oriented:
+        """The orientation ``theta`` (the first from scratch, the others sorted from the current one's order)."""
+        nodes = self._lattice.sorted_nodes(theta, None if first else self._current.cells)
+        self.rebuilds += not first
+        row_of = np.full(self._lattice.size, -1, dtype=np.int32)
+        row_of[nodes.cells] = np.arange(nodes.size, dtype=np.int32)
+        length = nodes.length
+        d_max = float(np.min(nodes.gap + length))
+        reach = int(np.searchsorted(nodes.gap, d_max))  # no node at or beyond d_max ever touches
+        return _Oriented(theta, nodes, row_of, d_max, nodes.k_normal[:reach], length[:reach])
+
+    def _working(self, o: _Oriented) -> FloatArray:
+        """The kernel buffer of orientation ``o``: the front of the working block, o's constant rows filled in."""
+        s = o.nodes
+        buf = self._block[: N_ROWS * s.size].reshape(N_ROWS, s.size)
+        _fill_constants(buf, s.cells, s.col, s.gap, s.xs, s.y_of_cell, s.k_normal_col, s.k_tangential_col,
+                        s.length_col, s.tile)
+        return buf
 
     def bundle(self) -> Bundle:
         """The current orientation's ``Bundle`` (built on demand: the kernel needs only the packed buffer)."""
@@ -597,16 +630,17 @@ class _FingerpadPath:
         if math.isinf(self.k_bulk):
             return o.shape.max_depth
         # the densifying columns make any stage depth reachable (d -> d_max as F -> inf): cap the force instead
-        b = o.buf
+        kn, l0 = o.k_normal, o.length
+        gap = o.gap[: kn.shape[0]]
         lo, hi = 0.0, o.d_max * (1.0 - 1.0e-9)
-        if total_force(hi, b[R_GAP], b[R_KN], b[R_L0], self.q) > MAX_PAD_FORCE:
+        if total_force(hi, gap, kn, l0, self.q) > MAX_PAD_FORCE:
             for _ in range(80):
                 mid = 0.5 * (lo + hi)
-                over = total_force(mid, b[R_GAP], b[R_KN], b[R_L0], self.q) > MAX_PAD_FORCE
+                over = total_force(mid, gap, kn, l0, self.q) > MAX_PAD_FORCE
                 lo, hi = (lo, mid) if over else (mid, hi)
         else:  # a soft pad that never carries the cap, even fully compressed (seed 002's near-linear fit)
             lo = hi
-        f = total_force(lo, b[R_GAP], b[R_KN], b[R_L0], self.q)
+        f = total_force(lo, gap, kn, l0, self.q)
         return float(lo + BULK_REFERENCE * (f / self.k_bulk) ** (1.0 / self.m_bulk))
 
     def _orient(self, theta: float) -> tuple[_Oriented, _Oriented]:
@@ -619,9 +653,7 @@ class _FingerpadPath:
         if new is None:
             new = self._make(key * THETA_RESOLUTION)
             if len(self._cache) >= _BUNDLE_CACHE:
-                evicted = self._cache.pop(next(iter(self._cache))).buf.base
-                if evicted is not None:  # not the solver's first buffer, which is a block of its own
-                    self._spare.append(evicted)
+                self._cache.pop(next(iter(self._cache)))
         self._cache[key] = new  # most recent last
         self._current = new
         self._key_now = key
@@ -631,7 +663,11 @@ class _FingerpadPath:
         """State of the new contact prefix: carried by lattice cell, fresh (stuck at the root) otherwise."""
         solver = self.solver
         n_old = int(solver._params[C_NSTATE])
-        b = new.buf  # not old.buf: each orientation has its own buffer
+        # the old state out of the working block first: the new orientation's view of it has another row length
+        old_ax = solver._buf[R_AX, :n_old].copy()
+        old_ay = solver._buf[R_AY, :n_old].copy()
+        old_stuck = solver._stuck[:n_old]
+        b = self._working(new)
         b[R_AX, :k_new] = b[R_X, :k_new] + sx
         b[R_AY, :k_new] = b[R_Y, :k_new] + sy
         stuck = np.ones(new.size, dtype=np.bool_)
@@ -639,9 +675,9 @@ class _FingerpadPath:
             rows = new.row_of[old.cells[:n_old]]
             kept = (rows >= 0) & (rows < k_new)
             rows = rows[kept]
-            b[R_AX, rows] = old.buf[R_AX, :n_old][kept]
-            b[R_AY, rows] = old.buf[R_AY, :n_old][kept]
-            stuck[rows] = solver._stuck[:n_old][kept]
+            b[R_AX, rows] = old_ax[kept]
+            b[R_AY, rows] = old_ay[kept]
+            stuck[rows] = old_stuck[kept]
         solver._buf = b
         solver._stuck = stuck
         solver._views = None
@@ -674,18 +710,17 @@ class _FingerpadPath:
                 )
             d = delta
         else:
-            b = new.buf
             d_cap = new.d_max * (1.0 - 1.0e-9)
-            n = int(np.searchsorted(b[R_GAP], min(delta, d_cap)))  # d <= delta: only these can touch
+            n = int(np.searchsorted(new.gap, min(delta, d_cap)))  # d <= delta: only these can touch
             # the guess: the last pad depth moved on by the last two solves' rate (one Newton evaluation)
             guess = self.pad_depth + (delta - self._delta) * self._pad_rate if self.pad_depth > 0.0 else -1.0
-            d = float(_local_depth(delta, d_cap, b[R_GAP, :n], b[R_KN, :n], b[R_L0, :n], self.q,
+            d = float(_local_depth(delta, d_cap, new.gap[:n], new.k_normal[:n], new.length[:n], self.q,
                                    self.k_bulk, self.m_bulk, 1.0e-12, guess))
             if self.pad_depth > 0.0 and abs(delta - self._delta) > 1.0e-12:
                 self._pad_rate = min(max((d - self.pad_depth) / (delta - self._delta), 0.0), 1.0)
         self._delta = delta
         if new is not old:
-            self._carry(new, old, int(np.searchsorted(new.buf[R_GAP], d)), stage.x, stage.y)
+            self._carry(new, old, int(np.searchsorted(new.gap, d)), stage.x, stage.y)
         self.theta_eff = theta_eff
         self.pad_depth = d
         state = self.solver.kernel_step(StageInput(d, stage.x, stage.y, stage.vx, stage.vy, theta_eff), dt)
