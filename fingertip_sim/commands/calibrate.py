@@ -744,8 +744,8 @@ MODEL_NOTES = """
   force (the normal force's moment about the held axis, through the touch point's shift, resists the
   roll; see the sliding section below). Cost (bench/FINGERPAD_STEP.md): 0.17-0.28 ms per step on average
   at the default 0.25 mm spacing through seed 001's sliding scene (4.3x real time; a step that builds a
-  new orientation while theta_eff moves about 1 ms); the node holds 1 kHz on it with about a fifth of the
-  steps caught up after an overrun (bench/NODE_RATE.md). The `lumped`,
+  new orientation while theta_eff moves takes up to about 1 ms; 256 orientations, 12.8 deg of roll, stay
+  cached, so sliding back and forth builds each once); the node holds 1 kHz on it (bench/NODE_RATE.md). The `lumped`,
   `surface` and `seed` tiers do not implement the fingerpad (nor the tissue law) and refuse
   `shape = fingerpad` with a ConfigError naming the `bundle` tier (`tiers.check_support`). The normal-loading results
   above come from the calibration's forward model (`calibration.NormalResponse`: bundle geometry +

@@ -31,8 +31,10 @@ of the solver's buffers, valid until the next step (copy them to keep them).
 
 The fingerpad (``shape = fingerpad``) takes a Python path around the same kernel (``_FingerpadPath``):
 its gap depends on theta, so the contact set is rebuilt and re-sorted when the orientation changes
-(bundles cached by theta, quantised to ``THETA_RESOLUTION``, so a constant theta costs one dict
-look-up), with each node's anchor and stick flag carried across by lattice index. The orientation used
+while anything touches (``bundle.FingerpadLattice``: the section once per lattice column, the sort started
+from the current order; orientations cached by theta, quantised to ``THETA_RESOLUTION``, as cells, gaps and
+per-column values, so a constant theta costs one dict look-up and a cached one a refill of the kernel's
+working buffer), with each node's anchor and stick flag carried across by lattice cell. The orientation used
 is theta_eff = theta + c_roll M_roll (``fingerpad.effective_theta``, the torsional roll) with M_roll from
 the *previous* step's force (tangential, and normal through the touch point's shift) and roll: a
 one-step lag, at the 1-2.5 kHz of the node far faster than the roll's own dynamics. The roll is about
