@@ -67,7 +67,7 @@ class Bundle:
     @functools.cached_property
     def _gap_list(self) -> list[float]:
         # bisect on a list is ~10x cheaper than np.searchsorted on a Python scalar, once per step; built on first
-        # use because the fingerpad builds a bundle per orientation whose kernel searches the array itself
+        # use: the tiers whose kernels search the array themselves never need it
         return list(self.sorted_gap.tolist())
 
     @property
@@ -157,7 +157,7 @@ class SortedNodes:
     """A fingerpad's cantilevers at one orientation in gap order (row j: the j-th to touch), SI units.
 
     Only the cells and gaps are per node; the rest depends on the lattice column (``col``) or row alone, so it is
-    kept per column and gathered when asked (a cached orientation then costs 12 bytes per node).
+    kept per column and gathered when asked (a cached orientation then costs 16 bytes per node).
     """
 
     shape: Shape

@@ -206,10 +206,8 @@ class Fingerpad:
 
     def thickness(self, x: FloatArray, y: FloatArray) -> FloatArray:
         """Tissue thickness T = |P - C| - r_c under the skin point above (x, y) [m] (independent of y)."""
-        x = np.asarray(x, dtype=np.float64)
-        _, u, v = self._section(x)
-        t = np.hypot(u, v - self.core_offset) - self.core_radius
-        return np.asarray(t + 0.0 * np.asarray(y, dtype=np.float64))
+        _, u, v = self._section(np.asarray(x, dtype=np.float64))
+        return np.asarray(self._thickness(u, v) + 0.0 * np.asarray(y, dtype=np.float64))
 
     def columns(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(g_T, T, exp(kappa sin^2 psi)) above each x: what ``gap``, ``thickness`` and ``modulus_factor`` take from x.
@@ -218,9 +216,7 @@ class Fingerpad:
         (``bundle.FingerpadLattice``), not once per node.
         """
         g_t, u, v = self._section(np.asarray(x, dtype=np.float64))
-        thickness = np.hypot(u, v - self.core_offset) - self.core_radius
-        factor = np.exp(self.modulus_gradient * np.sin(np.arctan2(u, -v)) ** 2)
-        return g_t, thickness, factor
+        return g_t, self._thickness(u, v), self._factor(u, v)
 
     def angular_position(self, x: FloatArray) -> FloatArray:
         """psi of the skin point above x: its angle around the section from the palmar direction [rad]."""
@@ -229,16 +225,22 @@ class Fingerpad:
 
     def modulus_factor(self, x: FloatArray, y: FloatArray) -> FloatArray:
         """exp(kappa sin^2 psi): the tissue modulus under (x, y) relative to the palmar one."""
-        psi = self.angular_position(x)
-        return np.asarray(np.exp(self.modulus_gradient * np.sin(psi) ** 2) + 0.0 * np.asarray(y, dtype=np.float64))
+        _, u, v = self._section(np.asarray(x, dtype=np.float64))
+        return np.asarray(self._factor(u, v) + 0.0 * np.asarray(y, dtype=np.float64))
+
+    # of the skin point (u, v) in the finger frame
+    def _thickness(self, u: FloatArray, v: FloatArray) -> FloatArray:
+        return np.asarray(np.hypot(u, v - self.core_offset) - self.core_radius)
+
+    def _factor(self, u: FloatArray, v: FloatArray) -> FloatArray:
+        return np.asarray(np.exp(self.modulus_gradient * np.sin(np.arctan2(u, -v)) ** 2))
 
     def max_depth(self) -> float:
         """Deepest admissible stage depth: the first at which a tissue column is fully compressed [m]."""
         w = self.half_width
         x = np.linspace(-w, w, _ENVELOPE_SAMPLES)[1:-1]
         g_t, u, v = self._section(x)
-        t = np.hypot(u, v - self.core_offset) - self.core_radius
-        return float(np.min(g_t + t))
+        return float(np.min(g_t + self._thickness(u, v)))
 
 
 def rolling_moment(force_x: float, axis_height: float, normal_force: float = 0.0,
