@@ -13,8 +13,11 @@ The largest step matters in the node: a step longer than the period is an overru
 run on an earlier commit: ``PYTHONPATH=<worktree of that commit> python bench/fingerpad_step.py --json b.json``;
 the committed table's is ``bench/fingerpad_step_9acdd9d.json``).
 
+A second table trades speed for accuracy: the same runs at other node spacings (``--spacings``), their mean
+step and their sliding predictions against a finer reference (``--reference-spacing``).
+
     python bench/fingerpad_step.py [--repeats 3] [--out bench/FINGERPAD_STEP.md] [--json out.json]
-        [--before-json before.json --before-label <commit>]
+        [--before-json before.json --before-label <commit>] [--spacings 0.5e-3,0.35e-3,0.25e-3]
 """
 
 from __future__ import annotations
@@ -32,9 +35,10 @@ from typing import Any
 import numpy as np
 
 from fingertip_sim import calibration
-from fingertip_sim.fingerpad_study import slide_scene
+from fingertip_sim.fingerpad_study import slide, slide_scene
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
+from fingertip_sim.model.params import replace_validated
 from fingertip_sim.scene import ScenePlayer
 from fingertip_sim.stage import Stage
 
@@ -89,6 +93,57 @@ def measure(repeats: int) -> list[dict[str, Any]]:
     return out
 
 
+def trade(spacings: list[float], reference: float, repeats: int) -> list[dict[str, Any]]:
+    """Speed against accuracy by node spacing: the mean step over the four runs (median of ``repeats``) and the
+    sliding predictions of ``fingerpad_study.slide`` (area change, dynamic and static CoF) against those at the
+    ``reference`` spacing."""
+    out = []
+    results = {}
+    for h in [*spacings, reference]:
+        cfg = replace_validated(config(), node_spacing=h)
+        results[h] = [slide(cfg, theta, direction) for theta, direction in RUNS]
+        if h == reference:
+            continue
+        means = [statistics.median(statistics.mean(timed_run(cfg, theta, direction)["times_us"])
+                                   for _ in range(repeats)) for theta, direction in RUNS]
+        out.append({"spacing": h, "mean": statistics.mean(means), "contact_nodes": results[h][2].series.n_contact[-1]})
+    ref = results[reference]
+    for row in out:
+        got = results[row["spacing"]]
+        row["area_change_pp"] = max(abs(a.area_change - b.area_change) for a, b in zip(got, ref, strict=True)) * 100
+        row["dynamic_cof_rel"] = max(abs(a.dynamic_cof / b.dynamic_cof - 1) for a, b in zip(got, ref, strict=True))
+        row["static_cof_rel"] = max(abs(a.static_cof / b.static_cof - 1) for a, b in zip(got, ref, strict=True))
+        row["area_changes"] = [a.area_change * 100 for a in got]
+    out.append({"spacing": reference, "area_changes": [a.area_change * 100 for a in ref]})
+    return out
+
+
+def trade_lines(rows: list[dict[str, Any]], reference: float) -> list[str]:
+    runs = ", ".join(f"{t:g} deg {d}" for t, d in RUNS)
+    lines_ = [
+        "",
+        "## Speed and accuracy by node spacing",
+        "",
+        f"The same four runs at other node spacings, against a reference at {reference * 1e3:g} mm: the largest "
+        "difference over the runs of the sliding predictions (`fingerpad_study.slide`: area change from onset to "
+        "steady sliding, in percentage points; dynamic and static CoF, relative). Mean step: the mean over the "
+        "four runs (each the median of its repeats).",
+        "",
+        f"| node spacing | contact nodes (30 deg radial, 1 N) | mean step | x real time | area change ({runs}) "
+        "| area change, max diff | dynamic CoF, max diff | static CoF, max diff |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        changes = " / ".join(f"{a:+.1f} %" for a in r["area_changes"])
+        if "mean" in r:
+            lines_.append(f"| {r['spacing'] * 1e3:g} mm | {r['contact_nodes']:.0f} | {r['mean']:.0f} us "
+                          f"| {1e3 / r['mean']:.1f} | {changes} | {r['area_change_pp']:.2f} pp "
+                          f"| {100 * r['dynamic_cof_rel']:.2f} % | {100 * r['static_cof_rel']:.2f} % |")
+        else:
+            lines_.append(f"| {r['spacing'] * 1e3:g} mm (reference) | | | | {changes} | | | |")
+    return lines_
+
+
 def lines(rows: list[dict[str, Any]], before: list[dict[str, Any]] | None, before_label: str, before_path: str,
           repeats: int) -> list[str]:
     cfg = config()
@@ -135,12 +190,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None)
     ap.add_argument("--before-json", default=None)
     ap.add_argument("--before-label", default="before")
+    ap.add_argument("--spacings", default="0.5e-3,0.35e-3,0.25e-3", help="node spacings of the trade table [m]")
+    ap.add_argument("--reference-spacing", type=float, default=0.18e-3)
     args = ap.parse_args(argv)
     rows = measure(args.repeats)
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
     before = json.loads(Path(args.before_json).read_text()) if args.before_json else None
-    text = "\n".join(lines(rows, before, args.before_label, args.before_json or "", args.repeats)) + "\n"
+    text = "\n".join(lines(rows, before, args.before_label, args.before_json or "", args.repeats))
+    spacings = [float(v) for v in args.spacings.split(",") if v.strip()]
+    if spacings:
+        text += "\n" + "\n".join(trade_lines(trade(spacings, args.reference_spacing, args.repeats), args.reference_spacing))
+    text += "\n"
     sys.stdout.write(text)
     if args.out:
         Path(args.out).write_text(text)

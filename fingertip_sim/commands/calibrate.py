@@ -745,7 +745,9 @@ MODEL_NOTES = """
   roll; see the sliding section below). Cost (bench/FINGERPAD_STEP.md): 0.17-0.28 ms per step on average
   at the default 0.25 mm spacing through seed 001's sliding scene (4.3x real time; a step that builds a
   new orientation while theta_eff moves takes up to about 1 ms; 256 orientations, 12.8 deg of roll, stay
-  cached, so sliding back and forth builds each once); the node holds 1 kHz on it (bench/NODE_RATE.md). The `lumped`,
+  cached, so sliding back and forth builds each once); the node holds 1 kHz on it (bench/NODE_RATE.md). At 0.5
+  mm a step costs about 0.1 ms (10x real time), the sliding predictions within 1 percentage point (area
+  change) and 1 % (CoF) of a 0.18 mm reference (the same bench's trade table). The `lumped`,
   `surface` and `seed` tiers do not implement the fingerpad (nor the tissue law) and refuse
   `shape = fingerpad` with a ConfigError naming the `bundle` tier (`tiers.check_support`). The normal-loading results
   above come from the calibration's forward model (`calibration.NormalResponse`: bundle geometry +
