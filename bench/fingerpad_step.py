@@ -200,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     text = "\n".join(lines(rows, before, args.before_label, args.before_json or "", args.repeats))
     spacings = [float(v) for v in args.spacings.split(",") if v.strip()]
     if spacings:
-        text += "\n" + "\n".join(trade_lines(trade(spacings, args.reference_spacing, args.repeats), args.reference_spacing))
+        table = trade(spacings, args.reference_spacing, args.repeats)
+        text += "\n" + "\n".join(trade_lines(table, args.reference_spacing))
     text += "\n"
     sys.stdout.write(text)
     if args.out:
