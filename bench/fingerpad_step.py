@@ -86,7 +86,7 @@ def measure(repeats: int) -> list[dict[str, Any]]:
         runs = [timed_run(cfg, theta, direction) for _ in range(repeats)]
         best = min(runs, key=lambda r: statistics.mean(r["times_us"]))
         stats = [summary(r["times_us"]) for r in runs]
-        row = {k: statistics.median(s[k] for s in stats) for k in stats[0]}
+        row: dict[str, Any] = {k: statistics.median(s[k] for s in stats) for k in stats[0]}
         row.update(theta_deg=theta, direction=direction, steps=best["steps"], rebuilds=best["rebuilds"],
                    contact_nodes=best["contact_nodes"], best_mean=summary(best["times_us"])["mean"])
         out.append(row)
