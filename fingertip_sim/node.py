@@ -53,6 +53,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.task import Future
+from rclpy.utilities import ok as rclpy_ok
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float32, Float64, UInt8
@@ -600,6 +601,13 @@ def main(args: list[str] | None = None) -> int:
     ) as e:
         print(f"fingertip_node: {e}", file=sys.stderr)
         code = EXIT_CONFIG
+    except RuntimeError:
+        # rclpy's signal handler shuts the context down from another thread: a wait set the executor builds in
+        # that window raises RCLError (a RuntimeError; ros2/rclpy#398, ros2/ros2cli#854) instead of
+        # ExternalShutdownException. With the context gone that is the same SIGINT/SIGTERM shutdown.
+        if rclpy_ok():
+            raise
+        code = EXIT_OK
     finally:
         if node is not None:
             node.stop()

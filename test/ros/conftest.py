@@ -135,7 +135,8 @@ class NodeProcess:
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
 
     def log(self) -> str:
-        self._log.flush()
+        if not self._log.closed:  # stop() closes it; an assertion's message reads the log after that
+            self._log.flush()
         return self.log_path.read_text()
 
     def wait_for_first_wrench(self, ros: Ros, timeout: float = START_TIMEOUT) -> float:
