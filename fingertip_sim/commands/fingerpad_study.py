@@ -178,13 +178,17 @@ def run(args: argparse.Namespace) -> int:
                  fs.sweep(replace_validated(config, shear_area_reduction=0.0), angles, (1.0,), dt=args.dt)}
     grid_note = ""
     at_1n = {(r.direction, r.theta_deg): r for r in results if r.force == 1.0}
-    checked = sorted(k for k in used if k in at_1n)
+    # every 1 N run, the fitted points and the predictions, so that a prediction is seen not to be the grid's
+    checked = sorted(at_1n, key=lambda k: (k not in used, k[0], k[1]))
     if args.check_spacing > 0.0 and checked:
         fine = replace_validated(config, node_spacing=args.check_spacing)
-        parts = [f"{d} {deg:g} deg {_pct(fs.slide(fine, deg, d, 1.0, args.dt).area_change)} "
-                 f"({_pct(at_1n[(d, deg)].area_change)} here)" for d, deg in checked]
+        parts = {k: f"{k[0]} {k[1]:g} deg {_pct(fs.slide(fine, k[1], k[0], 1.0, args.dt).area_change)} "
+                    f"({_pct(at_1n[k].area_change)} here)" for k in checked}
+        fitted = ", ".join(v for k, v in parts.items() if k in used)
+        predicted = ", ".join(v for k, v in parts.items() if k not in used)
         grid_note = (f" Grid check: the same parameters at {args.check_spacing * 1e3:g} mm spacing (the node's "
-                     f"default is {FingertipConfig().node_spacing * 1e3:g} mm) give {', '.join(parts)}.")
+                     f"default is {FingertipConfig().node_spacing * 1e3:g} mm) give {fitted}"
+                     + (f"; the predictions {predicted}" if predicted else "") + ".")
     figs = args.docs / "figures"
     p_area = area_figure(results, measured, figs / "fingerpad_sliding_area.png")
     p_cof = cof_figure(results, cal.seed002_rows(args.reference / "seed002_table1.csv"), figs / "fingerpad_cof.png")
