@@ -138,6 +138,7 @@ class FingertipNode(Node):
         self._busy_max_ns = 0
 
         reliable = QoSProfile(depth=10)
+        self._wrench_msg, self._ratio_msg, self._phase_msg = WrenchStamped(), Float32(), UInt8()  # reused (below)
         self._wrench_pub = self.create_publisher(WrenchStamped, "~/wrench", qos_profile_sensor_data)
         self._cloud_pub = self.create_publisher(PointCloud2, "~/contact/nodes", reliable)
         self._ratio_pub = self.create_publisher(Float32, "~/contact/stick_ratio", reliable)
@@ -370,7 +371,10 @@ class FingertipNode(Node):
     def _record(self, topic: str, msg: Any, stamp_ns: int) -> None:
         rec = self._recorder
         if rec is not None:
-            rec.write(self.resolve_topic_name(topic), msg, self._t0_wall_ns + stamp_ns)
+            self._record_to(rec, topic, msg, stamp_ns)
+
+    def _record_to(self, rec: Any, topic: str, msg: Any, stamp_ns: int) -> None:
+        rec.write(self.resolve_topic_name(topic), msg, self._t0_wall_ns + stamp_ns)
 
     def _check_recorder(self) -> None:
         """Once the recorder has failed (disk full, file removed), stop recording and say why, loudly."""
@@ -470,23 +474,31 @@ class FingertipNode(Node):
         reading = self._pipe.reading
         assert reading is not None  # sampled by the pipeline on every output step
         f, m = reading.force.tolist(), reading.moment.tolist()
+        # While recording, fresh messages: the recorder serialises them later on its own thread. Otherwise one
+        # message per topic serves every step (publish serialises it at once; building a WrenchStamped costs
+        # ~15 us, a step of the default bundle ~20 us). The recorder is read once, so a recording that starts
+        # during this call never gets a message that a later step changes.
+        rec = self._recorder
         if all(map(math.isfinite, f)) and all(map(math.isfinite, m)):
-            # a fresh message each time: the recorder serialises it later on its own thread
-            wrench = WrenchStamped()
+            wrench = self._wrench_msg if rec is None else WrenchStamped()
             wrench.header.frame_id = frame_id
-            wrench.header.stamp = _stamp(stamp_ns)
+            stamp = wrench.header.stamp
+            stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
             w = wrench.wrench
             w.force.x, w.force.y, w.force.z = f
             w.torque.x, w.torque.y, w.torque.z = m
             self._wrench_pub.publish(wrench)
-            self._record("~/wrench", wrench, sim_ns)
-        ratio = Float32(data=float(state.stick_ratio))
-        phase = UInt8(data=int(state.phase))
+            if rec is not None:
+                self._record_to(rec, "~/wrench", wrench, sim_ns)
+        ratio = self._ratio_msg if rec is None else Float32()
+        phase = self._phase_msg if rec is None else UInt8()
+        ratio.data = float(state.stick_ratio)
+        phase.data = int(state.phase)
         self._ratio_pub.publish(ratio)
         self._phase_pub.publish(phase)
-        if self._recorder is not None:
-            self._record("~/contact/stick_ratio", ratio, sim_ns)
-            self._record("~/contact/phase", phase, sim_ns)
+        if rec is not None:
+            self._record_to(rec, "~/contact/stick_ratio", ratio, sim_ns)
+            self._record_to(rec, "~/contact/phase", phase, sim_ns)
 
     def _publish_cloud(self, state: ContactState, stamp_ns: int, sim_ns: int, frame_id: str) -> None:
         pts = cloud_points(state)
