@@ -33,7 +33,6 @@ import collections
 import contextlib
 import ctypes
 import functools
-import gc
 import math
 import sys
 import threading
@@ -181,11 +180,6 @@ class FingertipNode(Node):
                 self.get_logger().info(message)
             else:
                 self.get_logger().error(message)
-        # Python's full cyclic collection walks every object (~260 000 here: rclpy, numba, scipy, the model),
-        # ~70-100 ms, and ran now and then inside the physics loop: a stall of 60-110 ms (bench/NODE_RATE.md).
-        # Frozen, the start-up heap is never walked again; collections see only what the session allocates.
-        gc.collect()
-        gc.freeze()
         self._thread.start()
 
     def stop(self) -> None:
@@ -561,7 +555,6 @@ class FingertipNode(Node):
             "step_time_max_us": f"{busy_max_us:.1f}",
             "period_us": f"{self._period_ns * 1e-3:.1f}",
             "reanchors": str(self._reanchors),
-            "gc_frozen_objects": str(gc.get_freeze_count()),
             "model_healthy": str(self._health_faults == 0).lower(),
             "health_faults": str(self._health_faults),
             "tier": mcfg.tier,

@@ -197,7 +197,6 @@ def test_bad_command_is_refused_and_node_keeps_publishing(ros: Ros, drive: Drive
     assert len(f) > 50 and np.all(np.isfinite(f))
     assert np.all(np.abs(f[:, 2]) < 0.1)  # the stage did not move
     diag = drive.diagnostics(since=t0 + 1.2)
-    assert int(diag["gc_frozen_objects"]) > 10_000  # the start-up heap is out of the collector's way (node.start)
     assert int(diag["rejected_commands"]) >= 4
     assert "velocity = 100" in diag["last_rejection"] and "stage.max_speed_x" in diag["last_rejection"]
 
