@@ -43,7 +43,10 @@ class Driver:
 
     def __init__(self, ros: Ros) -> None:
         self.ros = ros
-        self.wrench = ros.collect(WrenchStamped, f"{NS}/wrench", qos_profile_sensor_data)
+        # best effort as the node publishes it, but a deep queue: with the sensor-data depth of 5 a fresh-clone CI
+        # run received 39 of the ~75 wrenches of 0.3 s while this process's executor fell behind
+        self.wrench = ros.collect(WrenchStamped, f"{NS}/wrench",
+                                  QoSProfile(depth=5000, reliability=qos_profile_sensor_data.reliability))
         self.ratio = ros.collect(Float32, f"{NS}/contact/stick_ratio")
         self.phase = ros.collect(UInt8, f"{NS}/contact/phase")
         self.diag = ros.collect(DiagnosticArray, "/diagnostics")
