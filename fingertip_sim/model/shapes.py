@@ -197,7 +197,6 @@ def fingerpad_shape(config: FingertipConfig, theta: float = 0.0) -> Shape:
 
 def shape_of_pad(pad: Fingerpad) -> Shape:
     """The shape of one fingerpad at its orientation (``fingerpad_shape``)."""
-    theta = pad.theta
     return Shape(
         name="fingerpad",
         gap=pad.gap,
@@ -209,7 +208,7 @@ def shape_of_pad(pad: Fingerpad) -> Shape:
         winkler=None,
         thickness=pad.thickness,
         modulus_factor=pad.modulus_factor,
-        theta=theta,
+        theta=pad.theta,
     )
 
 

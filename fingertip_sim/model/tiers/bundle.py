@@ -483,16 +483,10 @@ class BundleSolver:
 def packed_nodes(bundle: Bundle) -> FloatArray:
     """The (N_ROWS, N) kernel buffer of ``bundle``: its constant rows in gap order, state rows zero."""
     o = bundle.order
-    return _packed(bundle.x[o], bundle.y[o], bundle.gap[o], bundle.area[o], bundle.k_normal[o],
-                   bundle.k_tangential[o], bundle.length[o])
-
-
-def _packed(x: FloatArray, y: FloatArray, gap: FloatArray, area: FloatArray, k_normal: FloatArray,
-            k_tangential: FloatArray, length: FloatArray) -> FloatArray:
-    """The kernel buffer of nodes given in gap order: the constant rows set, state rows zero."""
-    buf = np.zeros((N_ROWS, x.shape[0]))
-    for r, values in ((R_X, x), (R_Y, y), (R_GAP, gap), (R_AREA, area), (R_KN, k_normal), (R_KT, k_tangential),
-                      (R_INV_KT, 1.0 / k_tangential), (R_L0, length)):
+    kt = bundle.k_tangential[o]
+    buf = np.zeros((N_ROWS, bundle.size))
+    for r, values in ((R_X, bundle.x[o]), (R_Y, bundle.y[o]), (R_GAP, bundle.gap[o]), (R_AREA, bundle.area[o]),
+                      (R_KN, bundle.k_normal[o]), (R_KT, kt), (R_INV_KT, 1.0 / kt), (R_L0, bundle.length[o])):
         buf[r] = values
     return buf
 
