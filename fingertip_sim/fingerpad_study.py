@@ -17,7 +17,9 @@ Roll compliance and shear-induced area reduction (``shear_area_reduction``, the 
 a (1 - beta (u / l0)^2) per node): the two parameters of this study that the normal-loading calibration
 cannot fix. ``fit_sliding`` picks both together (bounded Nelder-Mead, scipy) on the *measured 0 and 45
 degree* area changes alone (``reference/seed001_sliding_area_change.csv``); the 15 and 30 degree values
-are predictions.
+are predictions. ``prediction_band``: how far the predictions move over the parameter pairs that fit those
+points about as well (a likelihood-ratio region sampled on a grid). ``contact_change``: which cantilevers
+touch at the onset and at the end of a slide (the trailing edge lifting, new contact on the leading side).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import numpy as np
 
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.params import replace_validated
-from fingertip_sim.model.state import Phase
+from fingertip_sim.model.state import FloatArray, Phase
 from fingertip_sim.model.timeseries import TimeSeries
 from fingertip_sim.offline import run_scene
 from fingertip_sim.scene import Scene, parse_scene
@@ -80,10 +82,11 @@ class SlideResult:
 
 
 def slide(config: FingertipConfig, theta_deg: float, direction: str, force: float = 1.0,
-          dt: float = 1.0e-3) -> SlideResult:
-    """One run of seed 001's protocol (module docstring)."""
+          dt: float = 1.0e-3, snapshot_every: int | None = None) -> SlideResult:
+    """One run of seed 001's protocol (module docstring); ``snapshot_every``: keep the node arrays of every
+    n-th step (``TimeSeries.snapshots``)."""
     scene = slide_scene(theta_deg, direction, force)
-    ts = run_scene(config, scene, dt=dt)
+    ts = run_scene(config, scene, dt=dt, snapshot_every=snapshot_every)
     start_t = scene.events[-1].t
     start = int(np.searchsorted(ts.t, start_t - 1e-12))
     moving = start + int(np.argmax(np.abs(ts.stage[start:, 3]) > 0.0))
@@ -144,6 +147,138 @@ def fit_sliding(config: FingertipConfig, measured: dict[tuple[str, float], float
                    options={"maxfev": maxfev, "xatol": 0.01, "fatol": 1.0e-6, "initial_simplex":
                             [x0, [x0[0] + 0.5, x0[1]], [x0[0], x0[1] + 0.05]]})
     return SlidingFit(float(math.exp(res.x[0])), float(res.x[1]), float(res.fun), count)
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactEdges:
+    """Where a contact reaches across the finger (x in the finger's frame) [m]."""
+
+    lo: float  # ulnar-most touching root
+    hi: float  # radial-most
+    centroid: float  # area-weighted
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactChange:
+    """The touching cantilevers' roots at the onset of a slide and at the end of its stroke, in the finger's
+    frame (x, y relative to the stage) [m]: which material points touch, not how far they were sheared."""
+
+    theta_deg: float
+    direction: str
+    onset: FloatArray  # (n, 2)
+    onset_area: FloatArray  # (n,) [m^2]
+    end: FloatArray
+    end_area: FloatArray
+
+    @staticmethod
+    def edges(roots: FloatArray, area: FloatArray) -> ContactEdges:
+        return ContactEdges(float(roots[:, 0].min()), float(roots[:, 0].max()),
+                            float(np.average(roots[:, 0], weights=area)))
+
+    def moves(self) -> tuple[float, float, float]:
+        """How far the trailing edge, the leading edge and the centroid moved from onset to the end, in the
+        direction of motion [m]: a trailing edge that lifts moves forward (> 0)."""
+        a = self.edges(self.onset, self.onset_area)
+        b = self.edges(self.end, self.end_area)
+        if DIRECTIONS[self.direction] > 0.0:
+            return b.lo - a.lo, b.hi - a.hi, b.centroid - a.centroid
+        return a.hi - b.hi, a.lo - b.lo, a.centroid - b.centroid
+
+
+def contact_change(config: FingertipConfig, theta_deg: float, direction: str, force: float = 1.0,
+                   dt: float = 1.0e-3, every: int = 10) -> ContactChange:
+    """``ContactChange`` of one run of the protocol: the node arrays of every ``every``-th step are kept, and
+    the last kept before the slide and the last of the run are compared (the end within ``every`` steps)."""
+    r = slide(config, theta_deg, direction, force, dt, snapshot_every=every)
+    ts = r.series
+
+    def roots(step: int) -> tuple[FloatArray, FloatArray]:
+        k = max(i for i in ts.snapshots if i <= step)
+        nodes = ts.snapshots[k]
+        if nodes.area.size == 0:
+            raise ValueError(f"no contact at step {k} of the {direction} {theta_deg:g} deg run")
+        xy = nodes.position[:, :2] - nodes.displacement - ts.stage[k, 1:3]
+        return np.asarray(xy), np.asarray(nodes.area, dtype=float)
+
+    onset, onset_area = roots(r.slide_start - 1)
+    end, end_area = roots(ts.t.shape[0] - 1)
+    return ContactChange(theta_deg, direction, onset, onset_area, end, end_area)
+
+
+SlideKey = tuple[str, float, float]  # (direction, rotation [deg], normal force [N])
+
+
+def sse_limit(sse_min: float, points: int, parameters: int, level: float) -> float:
+    """The sum of squared errors bounding the ``level`` likelihood-ratio region of a least-squares fit:
+    SSE <= SSE_min (1 + p / (n - p) F_{p, n-p}(level)) (Bates & Watts 1988, section 6.1)."""
+    from scipy.stats import f as f_distribution
+
+    if not points > parameters >= 1:
+        raise ValueError(f"{points} points cannot bound {parameters} parameters: need points > parameters >= 1")
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level = {level!r} must be in (0, 1)")
+    dof = points - parameters
+    return sse_min * (1.0 + parameters / dof * float(f_distribution.ppf(level, parameters, dof)))
+
+
+@dataclasses.dataclass(frozen=True)
+class PredictionBand:
+    """The area changes over the (roll compliance, beta) pairs that fit the measured points about as well as
+    the best fit: the likelihood-ratio region of ``level`` (``sse_limit``), sampled on a grid around the fit."""
+
+    level: float
+    limit: float  # SSE bound of the region
+    grid: tuple[int, int]  # grid points in log(roll compliance) and beta
+    spans: tuple[float, float]  # the grid's half-widths in log(roll compliance) and beta
+    points: int  # measured points of the fit
+    members: list[tuple[float, float, float]]  # (roll compliance, beta, SSE) inside the region
+    low: dict[SlideKey, float]
+    high: dict[SlideKey, float]
+    at_edge: bool  # a member lies on the grid's boundary: the region may extend beyond it
+
+    def range_text(self, key: SlideKey) -> str:
+        return f"{100 * self.low[key]:+.1f} .. {100 * self.high[key]:+.1f} %"
+
+
+def prediction_band(config: FingertipConfig, measured: dict[tuple[str, float], float], fit: SlidingFit,
+                    keys: Sequence[SlideKey], *, log_span: float = 0.4, beta_span: float = 0.12,
+                    grid: tuple[int, int] = (11, 9), level: float = 0.68, dt: float = 1.0e-3,
+                    progress: Callable[[str], None] | None = None) -> PredictionBand:
+    """``PredictionBand`` of the 1 N measured points and ``keys``: every pair of a ``grid`` over log c_roll
+    +- ``log_span`` and beta +- ``beta_span`` (clipped at 0) around ``fit`` is run at the measured points,
+    and at ``keys`` if its SSE is inside the region. Grid sizes are odd so that the fit is a grid point.
+    The region is a grid sample of a non-smooth function (the contact set is discrete), not an exact
+    boundary; the only noise estimate is the fit's own misfit (seed 001's spread is not in the repository)."""
+    if any(g < 3 or g % 2 == 0 for g in grid):
+        raise ValueError(f"grid = {grid!r}: each size must be odd and >= 3 (the fit is the centre point)")
+    logs = math.log(fit.roll_compliance) + np.linspace(-log_span, log_span, grid[0])
+    # beta < 0 would grow the area under shear: clipped to 0, where the grid then ends (not an edge of it)
+    betas = np.unique(np.maximum(fit.shear_area_reduction + np.linspace(-beta_span, beta_span, grid[1]), 0.0))
+    runs: list[tuple[int, int, FingertipConfig, dict[SlideKey, float], float]] = []
+    for i, log_c in enumerate(logs):
+        for j, beta in enumerate(betas):
+            c = replace_validated(config, roll_compliance=float(math.exp(log_c)), shear_area_reduction=float(beta))
+            values = {(d, deg, 1.0): slide(c, deg, d, 1.0, dt).area_change for (d, deg) in measured}
+            sse = sum((values[(d, deg, 1.0)] - v) ** 2 for (d, deg), v in measured.items())
+            runs.append((i, j, c, values, sse))
+        if progress is not None:
+            progress(f"  band: roll_compliance {math.exp(log_c):.4g} done")
+    # the grid may hold a pair below the simplex's optimum (the SSE is not smooth): the region is the best one's
+    limit = sse_limit(min(fit.error, *(r[4] for r in runs)), len(measured), 2, level)
+    members: list[tuple[float, float, float]] = []
+    low: dict[SlideKey, float] = {}
+    high: dict[SlideKey, float] = {}
+    at_edge = False
+    for i, j, c, values, sse in runs:
+        if sse > limit:
+            continue
+        members.append((c.roll_compliance, c.shear_area_reduction, sse))
+        at_edge |= i in (0, grid[0] - 1) or j == betas.size - 1 or (j == 0 and betas[0] > 0.0)
+        for k in keys:
+            value = values[k] if k in values else slide(c, k[1], k[0], k[2], dt).area_change
+            low[k] = min(low.get(k, value), value)
+            high[k] = max(high.get(k, value), value)
+    return PredictionBand(level, limit, grid, (log_span, beta_span), len(measured), members, low, high, at_edge)
 
 
 def mindlin_stick_ratio(load_ratio: np.ndarray) -> np.ndarray:

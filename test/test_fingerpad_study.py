@@ -173,17 +173,19 @@ def test_command_writes_figures_and_section(tmp_path: Path, forces: str) -> None
                    "0.05", "--angles", "0,45", "--forces", forces, "--check-spacing", "0" if forces == "1" else "1e-3",
                    "--quiet"])
     assert status == 0
-    for name in ("fingerpad_sliding_area.png", "fingerpad_cof.png", "fingerpad_stick_ratio.png"):
+    for name in ("fingerpad_sliding_area.png", "fingerpad_contact_map.png", "fingerpad_cof.png",
+                 "fingerpad_stick_ratio.png"):
         assert (tmp_path / "figures" / name).stat().st_size > 1000
     text = (tmp_path / "fingerpad.md").read_text()
     assert "radial 45 deg: shrinks" in text
     assert ("Grid check: the same parameters at 1 mm spacing" in text) is (forces != "1")
     found = tables(text)
-    assert len(found) == 3  # area change at 1 N, area change by force, CoF
+    assert len(found) == 4  # area change at 1 N, area change by force, contact edges, CoF
     for t in found:
         assert len(t) >= 3, t  # header, rule and at least one row
         assert all(line.count("|") == t[0].count("|") for line in t)
-    area, by_force, cof = found
+    area, by_force, edges, cof = found
+    assert len(edges) == 2 + 4  # 2 angles x 2 directions at 1 N
     assert len(by_force) == 2 + 2  # one row per angle
     assert by_force[0].count("|") == 2 + 2 * len({float(forces), 1.0})  # radial and ulnar per force (1 N always)
     assert [row.split("|")[1].strip() for row in area[2:]] == ["0", "45"]
@@ -192,3 +194,68 @@ def test_command_writes_figures_and_section(tmp_path: Path, forces: str) -> None
         assert all(c.endswith("%") for c in (cells[2], cells[3], cells[5], cells[6])), row
     assert len(cof) == 2 + 4  # 2 angles x 2 directions at the one force asked for
     assert all(row.split("|")[1].strip() == forces for row in cof[2:])
+
+
+def test_sse_limit_is_the_f_quantile_region() -> None:
+    # F(2, 2) has the cdf x / (1 + x): its 0.68 quantile is 0.68 / 0.32 = 2.125
+    assert fs.sse_limit(1.0, 4, 2, 0.68) == pytest.approx(1.0 + 2.125)
+    assert fs.sse_limit(0.0, 4, 2, 0.68) == 0.0
+    with pytest.raises(ValueError, match="points"):
+        fs.sse_limit(1.0, 2, 2, 0.68)
+    with pytest.raises(ValueError, match="level"):
+        fs.sse_limit(1.0, 4, 2, 1.0)
+
+
+def test_prediction_band_holds_the_fit_and_brackets_it(config: FingertipConfig) -> None:
+    adh = replace_validated(config, friction_law="adhesive", roll_compliance=20.0, shear_area_reduction=0.1)
+    centre = {(d, deg): fs.slide(adh, deg, d).area_change for d in ("radial", "ulnar") for deg in (0.0, 45.0)}
+    noise = {("radial", 0.0): 0.004, ("ulnar", 0.0): -0.003, ("radial", 45.0): -0.002, ("ulnar", 45.0): 0.003}
+    measured = {k: v + noise[k] for k, v in centre.items()}
+    fit = fs.SlidingFit(20.0, 0.1, sum(e * e for e in noise.values()), 0)
+    keys = [("ulnar", 15.0, 1.0), ("radial", 45.0, 1.0)]
+    band = fs.prediction_band(adh, measured, fit, keys, grid=(3, 3), log_span=0.3, beta_span=0.05)
+    assert band.points == 4 and band.grid == (3, 3)
+    assert band.members and all(m[2] <= band.limit for m in band.members)
+    assert any(math.isclose(m[0], 20.0) and math.isclose(m[1], 0.1) for m in band.members)  # the fit itself
+    predicted = fs.slide(adh, 15.0, "ulnar").area_change
+    assert band.low[keys[0]] <= predicted <= band.high[keys[0]]
+    assert band.low[keys[1]] <= centre[("radial", 45.0)] <= band.high[keys[1]]
+    with pytest.raises(ValueError, match="odd"):
+        fs.prediction_band(adh, measured, fit, keys, grid=(2, 3))
+
+
+def test_band_text_says_whether_the_band_covers_a_sign_miss() -> None:
+    from fingertip_sim.commands.fingerpad_study import band_text
+
+    key = ("ulnar", 15.0, 1.0)
+    expected = {("ulnar", 15.0): "about unchanged"}
+    signs = {("ulnar", 15.0): "grows"}
+
+    def band(low: float, high: float) -> fs.PredictionBand:
+        return fs.PredictionBand(0.68, 1e-3, (11, 9), (0.4, 0.12), 4, [(30.0, 0.2, 5e-4)], {key: low},
+                                 {key: high}, False)
+
+    assert 'includes seed 001\'s "about unchanged"' in band_text(band(-0.001, 0.05), expected, signs)
+    assert 'excludes seed 001\'s "about unchanged"' in band_text(band(0.01, 0.05), expected, signs)
+    assert "lower bounds" not in band_text(band(0.01, 0.05), expected, signs)
+
+
+def test_contact_change_moves_follow_the_direction_of_motion() -> None:
+    onset = np.array([[-2e-3, 0.0], [0.0, 0.0], [2e-3, 0.0]])
+    end = np.array([[0.0, 0.0], [2e-3, 0.0], [4e-3, 0.0]])  # the contact moved 2 mm toward +x (radial)
+    area = np.ones(3)
+    radial = fs.ContactChange(0.0, "radial", onset, area, end, area)
+    assert radial.moves() == pytest.approx((2e-3, 2e-3, 2e-3))  # trailing edge lifted, leading edge grew
+    ulnar = fs.ContactChange(0.0, "ulnar", onset, area, end, area)
+    assert ulnar.moves() == pytest.approx((-2e-3, -2e-3, -2e-3))  # moving toward -x, the same is a retreat
+
+
+def test_without_roll_or_shear_reduction_the_touching_roots_stay(config: FingertipConfig) -> None:
+    from fingertip_sim.commands.fingerpad_study import _membership
+
+    c = fs.contact_change(replace_validated(config, roll_compliance=0.0), 30.0, "radial")
+    kept, new = _membership(c)
+    assert kept.all() and new.all() and c.onset.shape == c.end.shape
+    assert c.moves() == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    rolled = fs.contact_change(config, 30.0, "radial")  # the fixture's roll compliance: the contact set changes
+    assert not _membership(rolled)[0].all()

@@ -3,8 +3,10 @@
 Fits the torsional roll compliance and the shear-induced area reduction together to the measured 0 and
 45 degree area changes (or takes ``--roll-compliance`` / ``--shear-area-reduction``), then predicts:
 the contact-area change from onset to steady sliding, radial and ulnar, at 0, 15, 30 and 45 deg (1 N,
-20 mm/s, force control); the static and dynamic CoF against normal force (0.5, 1, 1.5 N) and rotation
-angle; the stick ratio against tangential force beside Mindlin's curve and a linear fall. Writes the
+20 mm/s, force control), with the band the fit leaves it (``--band-grid``); where the contact lifts off and
+touches down; the static and dynamic CoF against normal force (0.5, 1, 1.5 N) and rotation angle; the stick
+ratio against tangential force beside Mindlin's curve and a linear fall, for the chosen friction law and the
+other two. Writes the
 figures to ``DOCS/figures/``, the section "Sliding" of ``DOCS/fingerpad.md`` (between its markers,
 ``calibrate.write_generated``: the rest of the file, ``calibrate --predict``'s block and hand-written
 text, is kept verbatim) and, with ``--write-params``, the fitted roll compliance, beta and the
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +57,10 @@ def register(sub: Any) -> None:
     p.add_argument("--check-spacing", type=float, default=0.25e-3,
                    help="re-run the measured cases at this node spacing (the node's default) with the fitted values "
                         "[m]; 0: skip")
+    p.add_argument("--band-grid", default="11,9",
+                   help="grid (log roll compliance, beta) of the prediction band around the fit; 0: no band "
+                        "(also when a parameter is given)")
+    p.add_argument("--band-level", type=float, default=0.68, help="level of the band's likelihood-ratio region")
     p.add_argument("--write-params", action="store_true",
                    help="add the fitted roll, beta and sliding settings to --params")
     p.add_argument("--quiet", action="store_true")
@@ -82,12 +89,17 @@ def checked_table(name: str, headers: list[str], rows: list[list[object]], model
     return markdown_table(headers, rows)
 
 
-def area_figure(results: list[fs.SlideResult], measured: dict[tuple[str, float], float], path: Path) -> Path:
+def area_figure(results: list[fs.SlideResult], measured: dict[tuple[str, float], float], path: Path,
+                band: fs.PredictionBand | None = None) -> Path:
     fig, ax = new_figure()
     for d, colour in (("radial", "tab:red"), ("ulnar", "tab:blue")):
         rs = sorted((r for r in results if r.direction == d and r.force == 1.0), key=lambda r: r.theta_deg)
         ax.plot([r.theta_deg for r in rs], [100 * r.area_change for r in rs], "-", color=colour,
                 label=f"model, {d}")
+        if band is not None:
+            keys = [(d, r.theta_deg, 1.0) for r in rs]
+            ax.fill_between([k[1] for k in keys], [100 * band.low[k] for k in keys], [100 * band.high[k] for k in keys],
+                            color=colour, alpha=0.15, lw=0, label=f"model, {d}: {100 * band.level:g} % band")
         pts = sorted((deg, v) for (dd, deg), v in measured.items() if dd == d)
         ax.plot([p[0] for p in pts], [100 * p[1] for p in pts], "o", color=colour, ms=8,
                 label=f"seed 001 (measured), {d}")
@@ -121,17 +133,121 @@ def cof_figure(results: list[fs.SlideResult], seed002: list[dict[str, float]], p
     return save_figure(fig, path)
 
 
-def stick_figure(runs: list[fs.SlideResult], path: Path) -> Path:
+def stick_figure(runs: list[fs.SlideResult], path: Path, other_laws: dict[str, list[fs.SlideResult]] | None = None,
+                 law: str = "adhesive") -> Path:
     fig, ax = new_figure()
+    colours = {}
+    q_max = 1.0
     for r in runs:
         q, s = fs.stick_curve(r)
-        ax.plot(q, s, label=f"model, {r.direction} {r.theta_deg:g} deg, {r.force:g} N")
+        (line,) = ax.plot(q, s, label=f"model ({law}), {r.direction} {r.theta_deg:g} deg, {r.force:g} N")
+        q_max = max(q_max, float(q.max()))
+        colours[r.theta_deg] = line.get_color()
+    for (name, law_runs), style in zip((other_laws or {}).items(), ("-.", (0, (5, 1, 1, 1, 1, 1))), strict=False):
+        for r in law_runs:
+            q, s = fs.stick_curve(r)
+            ax.plot(q, s, linestyle=style, color=colours.get(r.theta_deg), lw=1.0,
+                    label=f"model ({name}), {r.direction} {r.theta_deg:g} deg, {r.force:g} N")
+            q_max = max(q_max, float(q.max()))
     grid = np.linspace(0.0, 1.0, 101)
     ax.plot(grid, fs.mindlin_stick_ratio(grid), "k--", label="Mindlin: (1 - Q/(mu P))^(2/3)")
     ax.plot(grid, 1.0 - grid, "k:", label="linear fall (Andre et al. 2011, fingers)")
     ax.set(xlabel="Q / (mu P) (tangential force over its sliding value)", ylabel="stick ratio (area)",
-           title="stick ratio vs tangential force", xlim=(0, 1.02), ylim=(0, 1.02))
+           title="stick ratio vs tangential force (until gross slip)", xlim=(0, q_max + 0.02), ylim=(0, 1.02))
     ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+def _category(value: float) -> str:
+    return "shrinks" if value < -0.005 else "grows" if value > 0.005 else "about unchanged"
+
+
+def band_text(band: fs.PredictionBand, expected: dict[tuple[str, float], str],
+              signs: dict[tuple[str, float], str]) -> str:
+    """The paragraph on ``band``: how it was found, and which of the model's sign misses it covers."""
+    rolls = sorted({m[0] for m in band.members})
+    betas = sorted({m[1] for m in band.members})
+    covered = []
+    for (d, deg), want in sorted(expected.items()):
+        key = (d, deg, 1.0)
+        if signs.get((d, deg)) == want or key not in band.low:
+            continue
+        lo, hi = band.low[key], band.high[key]
+        inside = {"shrinks": lo < -0.005, "grows": hi > 0.005, "about unchanged": lo <= 0.005 and hi >= -0.005}[want]
+        covered.append(f"{d} {deg:g} deg spans {band.range_text(key)}, which "
+                       + (f"includes seed 001's \"{want}\"" if inside else f"excludes seed 001's \"{want}\""))
+    by_force = [f"{k[2]:g} N {band.range_text(k)}" for k in sorted(band.low) if k[2] != 1.0]
+    level = f"{100 * band.level:g} %"
+    return (f"Prediction band (the \"{level} band\" columns): the area changes over every (roll_compliance, beta) "
+            f"pair that fits the {band.points} measured points about as well as the fit, the {level} "
+            f"likelihood-ratio region SSE <= SSE_min (1 + p/(n - p) F_(p, n-p)) = {band.limit:.3g} (p = 2 "
+            f"parameters, n = {band.points} points; `fingerpad_study.prediction_band`), sampled on a "
+            f"{band.grid[0]} x {band.grid[1]} grid of log roll_compliance +- {band.spans[0]:g} and beta "
+            f"+- {band.spans[1]:g} around the fit: "
+            f"{len(band.members)} pairs inside (roll_compliance {rolls[0]:.3g} to {rolls[-1]:.3g} rad/(N m), beta "
+            f"{betas[0]:.3g} to {betas[-1]:.3g})"
+            + (" -- the region reaches the grid's edge, so the ranges are lower bounds" if band.at_edge else "")
+            + ". It is the two sliding parameters' uncertainty from the misfit alone: the normal-loading "
+            "calibration is held fixed and seed 001's own spread is not in this repository."
+            + (" Against the sign pattern: " + "; ".join(covered) + "." if covered else "")
+            + (f" Ulnar 15 deg at the other forces: {', '.join(by_force)}." if by_force else ""))
+
+
+def _stick_at_half(r: fs.SlideResult) -> float:
+    q, st = fs.stick_curve(r)
+    return float(np.interp(0.5, q, st))
+
+
+def law_variants(config: FingertipConfig) -> dict[str, Callable[[fs.SlideResult], FingertipConfig]]:
+    """The stick-ratio section's other friction laws, as config changes of a run: {name: run -> config}."""
+    out: dict[str, Callable[[fs.SlideResult], FingertipConfig]] = {}
+    if config.friction_law != "coulomb":
+        out["coulomb"] = lambda r: replace_validated(config, friction_law="coulomb", mu_static=r.dynamic_cof,
+                                                     mu_kinetic=r.dynamic_cof)
+    if config.friction_law != "rubber":
+        out["rubber"] = lambda r: replace_validated(config, friction_law="rubber", rubber_normalize=False)
+    return out
+
+
+def _membership(change: fs.ContactChange) -> tuple[np.ndarray, np.ndarray]:
+    """Masks over onset and end roots: touching at the other time too (roots compared to 0.1 um)."""
+    keys_a = [tuple(k) for k in np.round(change.onset * 1e7).astype(np.int64).tolist()]
+    keys_b = [tuple(k) for k in np.round(change.end * 1e7).astype(np.int64).tolist()]
+    set_a, set_b = set(keys_a), set(keys_b)
+    return np.array([k in set_b for k in keys_a], dtype=bool), np.array([k in set_a for k in keys_b], dtype=bool)
+
+
+def contact_map_figure(changes: list[fs.ContactChange], path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    angles = sorted({c.theta_deg for c in changes})
+    fig, axes = plt.subplots(2, len(angles), figsize=(2.6 * len(angles) + 1.0, 5.6), layout="constrained",
+                             sharex=True, sharey=True, squeeze=False)
+    for row, d in enumerate(("radial", "ulnar")):
+        for col, deg in enumerate(angles):
+            ax = axes[row][col]
+            got = [c for c in changes if c.direction == d and c.theta_deg == deg]
+            if not got:
+                ax.set_axis_off()
+                continue
+            c = got[0]
+            kept, new = _membership(c)
+            ax.plot(1e3 * c.onset[kept, 0], 1e3 * c.onset[kept, 1], ".", color="0.75", ms=2,
+                    label="touching throughout")
+            ax.plot(1e3 * c.onset[~kept, 0], 1e3 * c.onset[~kept, 1], "x", color="k", ms=3, label="lifted off")
+            ax.plot(1e3 * c.end[~new, 0], 1e3 * c.end[~new, 1], "+", color="tab:red", ms=4, label="touched down")
+            ax.annotate("", xy=(0.9, 0.06), xytext=(0.6, 0.06), xycoords="axes fraction",
+                        arrowprops={"arrowstyle": "->"} if d == "radial" else {"arrowstyle": "<-"})
+            ax.set_title(f"{d} {deg:g} deg", fontsize=9)
+            ax.set_aspect("equal")
+            if row == 1:
+                ax.set_xlabel("x across the finger [mm] (+: radial)")
+            if col == 0:
+                ax.set_ylabel("y along the finger [mm]")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=3, fontsize=7)
+    fig.suptitle("contact at the onset of sliding and at the end of the stroke (1 N; arrow: finger's motion)",
+                 fontsize=10)
     return save_figure(fig, path)
 
 
@@ -151,6 +267,7 @@ def run(args: argparse.Namespace) -> int:
     measured = fs.measured_area_change(args.reference / "seed001_sliding_area_change.csv")
     used = {k: v for k, v in measured.items() if k[1] not in HELD_OUT}
     roll, beta = args.roll_compliance, args.shear_area_reduction
+    fit: fs.SlidingFit | None = None
     if roll is None:
         lo, hi = _floats(args.roll_bounds)
         b_lo, b_hi = _floats(args.beta_bounds)
@@ -189,15 +306,43 @@ def run(args: argparse.Namespace) -> int:
         grid_note = (f" Grid check: the same parameters at {args.check_spacing * 1e3:g} mm spacing (the node's "
                      f"default is {FingertipConfig().node_spacing * 1e3:g} mm) give {fitted}"
                      + (f"; the predictions {predicted}" if predicted else "") + ".")
+    band_grid = _floats(args.band_grid)
+    band: fs.PredictionBand | None = None
+    if fit is not None and args.shear_area_reduction is None and band_grid != (0.0,):
+        if len(band_grid) != 2:
+            raise ValueError(f"--band-grid {args.band_grid!r}: give two sizes (log roll compliance, beta) or 0")
+        keys = [(d, deg, 1.0) for deg in angles for d in ("radial", "ulnar")]
+        keys += [("ulnar", 15.0, f) for f in run_forces if f != 1.0 and 15.0 in angles]
+        band = fs.prediction_band(config, used, fit, keys, grid=(int(band_grid[0]), int(band_grid[1])),
+                                  level=args.band_level, dt=args.dt, progress=say)
     figs = args.docs / "figures"
-    p_area = area_figure(results, measured, figs / "fingerpad_sliding_area.png")
+    p_area = area_figure(results, measured, figs / "fingerpad_sliding_area.png", band)
+    changes = [fs.contact_change(config, deg, d, 1.0, args.dt) for deg in angles for d in ("radial", "ulnar")]
+    p_map = contact_map_figure(changes, figs / "fingerpad_contact_map.png")
+    edge_rows: list[list[object]] = []
+    for c in changes:
+        kept, new = _membership(c)
+        trailing, leading, centroid = (round(m, 9) + 0.0 for m in c.moves())  # + 0.0: no "-0.00"
+        lifted = float(c.onset_area[~kept].sum() / c.onset_area.sum())
+        added = float(c.end_area[~new].sum() / c.onset_area.sum())
+        edge_rows.append([f"{c.theta_deg:g}", c.direction, _pct(at_1n[(c.direction, c.theta_deg)].area_change),
+                          f"{1e3 * trailing:+.2f}", f"{1e3 * leading:+.2f}", f"{1e3 * centroid:+.2f}",
+                          f"{100 * lifted:.1f} %", f"{100 * added:.1f} %"])
+    edge_table = checked_table(
+        "contact edges", ["rotation [deg]", "direction", "area change", "trailing edge [mm]", "leading edge [mm]",
+                          "centroid [mm]", "area lifted off", "area touched down"], edge_rows, (3, 4, 5))
+    trailing_lifts = [f"{c.direction} {c.theta_deg:g} deg" for c in changes if c.moves()[0] > 1e-9]
     p_cof = cof_figure(results, cal.seed002_rows(args.reference / "seed002_table1.csv"), figs / "fingerpad_cof.png")
     stick_runs = [r for r in results if r.force == 1.0 and r.direction == "radial" and r.theta_deg in (0.0, 45.0)]
-    p_stick = stick_figure(stick_runs, figs / "fingerpad_stick_ratio.png")
-    half = []
-    for r in stick_runs:
-        q, st = fs.stick_curve(r)
-        half.append(f"{float(np.interp(0.5, q, st)):.2f} ({r.theta_deg:g} deg)")
+    other_laws = {name: [fs.slide(change(r), r.theta_deg, r.direction, r.force, args.dt) for r in stick_runs]
+                  for name, change in law_variants(config).items()}
+    p_stick = stick_figure(stick_runs, figs / "fingerpad_stick_ratio.png", other_laws, config.friction_law)
+
+    def half_way(runs: list[fs.SlideResult]) -> str:
+        return ", ".join(f"{_stick_at_half(r):.2f} ({r.theta_deg:g} deg)" for r in runs)
+
+    half = half_way(stick_runs)
+    law_half = "; ".join(f"{name} {half_way(runs)}" for name, runs in other_laws.items())
 
     one = {(r.direction, r.theta_deg): r for r in results if r.force == 1.0}
     rows: list[list[object]] = []
@@ -207,11 +352,16 @@ def run(args: argparse.Namespace) -> int:
             m = measured.get((d, deg))
             cells += [_pct(one[(d, deg)].area_change), _pct(roll_only[(d, deg)].area_change),
                       "held out" if deg in HELD_OUT else (_pct(m) if m is not None else "—")]
+            if band is not None:
+                cells.insert(len(cells) - 2, band.range_text((d, deg, 1.0)))
         cells += [f"{one[('radial', deg)].area_onset * 1e6:.1f}"]
         rows.append(cells)
-    area_table = checked_table(
-        "area-change", ["rotation [deg]", "status", "radial model", "radial, roll only", "radial meas.", "ulnar model",
-                        "ulnar, roll only", "ulnar meas.", "onset area model [mm^2]"], rows, (2, 5))
+    area_headers = ["rotation [deg]", "status", "radial model", "radial, roll only", "radial meas.", "ulnar model",
+                    "ulnar, roll only", "ulnar meas.", "onset area model [mm^2]"]
+    if band is not None:
+        area_headers[6:6] = [f"ulnar {100 * band.level:g} % band"]
+        area_headers[3:3] = [f"radial {100 * band.level:g} % band"]
+    area_table = checked_table("area-change", area_headers, rows, (2, 6 if band is not None else 5))
     by_force = {(r.direction, r.theta_deg, r.force): r for r in results}
     force_rows: list[list[object]] = [
         [f"{deg:g}", *(_pct(by_force[(d, deg, f)].area_change) for d in ("radial", "ulnar") for f in run_forces)]
@@ -234,6 +384,7 @@ def run(args: argparse.Namespace) -> int:
               if (d, deg) in expected and signs[(d, deg)] != expected[(d, deg)]]
     sign_note = ("matches seed 001's qualitative pattern at every angle" if not misses
                  else "differs from seed 001's qualitative pattern at: " + "; ".join(misses))
+    band_note = "" if band is None else "\n" + band_text(band, expected, signs) + "\n"
     cmd = (f"fingertip-sim fingerpad-study --params {args.params} --node-spacing {args.node_spacing:g}"
            + (f" --friction {args.friction}" if args.friction != "adhesive" else "")
            + (f" --roll-compliance {args.roll_compliance:g}" if args.roll_compliance is not None else "")
@@ -283,13 +434,28 @@ length; for equal columns A0 - alpha F_t^2, the law Sahli et al. 2018 measured, 
 
 {area_table}
 Sign pattern of the model: {pattern}. It {sign_note}.
-
+{band_note}
 At every normal force of the CoF study (model only; seed 001's text: at 30 and 45 deg ulnar sliding
 grows the area under all three forces; at 15 deg it stays almost constant at 0.5 and 1 N and falls
 by about 3 % at 1.5 N):
 
 {force_table}
 ![area change](figures/{p_area.name})
+
+### Where the contact changes: the trailing edge
+
+The touching cantilevers' roots in the finger's frame (x, y relative to the stage) at the onset of the slide
+and at the end of the stroke (1 N): how far the trailing and the leading edge (the extreme touching roots
+across the finger, so in steps of the node spacing, {args.node_spacing * 1e3:g} mm) and the area-weighted
+centroid moved in the direction of motion (a trailing edge that lifts moves forward: > 0), and the onset
+area's share that lifted off or touched down (shear-reduction not included: node areas).
+
+{edge_table}
+The trailing edge lifts (moves forward) in: {", ".join(trailing_lifts) if trailing_lifts else "no run"}. Both the
+lifted and the touched-down area are the roll's: without it the touching roots stay exactly
+(`test_without_roll_or_shear_reduction_the_touching_roots_stay`).
+
+![contact map](figures/{p_map.name})
 
 ### Static and dynamic CoF
 
@@ -303,7 +469,15 @@ Static: the peak of |F_t|/F_n up to gross slip; dynamic: its mean in steady slid
 The stick-to-slip transition of the 1 N radial runs at 0 and 45 deg: the area share of sticking nodes
 against the tangential force over its sliding value, beside Mindlin's sphere (c/a)^2 = (1 - Q/(mu P))^(2/3)
 and the near-linear fall André et al. (2011) measured on fingers (DESIGN.md section 4). At Q/(mu P) = 0.5
-the model's stick ratio is {", ".join(half)}, against 0.63 (Mindlin) and 0.5 (linear).
+the model's stick ratio is {half}, against 0.63 (Mindlin) and 0.5 (linear).
+
+How gradually the contact slips depends on the friction law: the cantilevers are independent and all roots
+move with the stage, so a node slips when its own shear reaches its own limit, and the spread of the limits
+over the contact sets the curve. The same two runs with the other laws (thin lines; nothing else changed):
+{law_half} (`coulomb`: mu_s = mu_k = that run's dynamic CoF above, so its total friction matches, and its
+limit is proportional to each node's load; `rubber`: seed 002's local law tau_crit = K sigma^(2/3) / A^(1/3),
+K = {config.rubber_k:g}, a CoF of about K at 1 N and so a larger roll). None of them is fitted to a stick
+ratio: no stick-ratio data are in this repository.
 
 ![stick ratio](figures/{p_stick.name})
 
@@ -347,5 +521,5 @@ the model's stick ratio is {", ".join(half)}, against 0.63 (Mindlin) and 0.5 (li
     print(area_table)
     print(pattern)
     print(cof_table)
-    print(f"wrote {out}, {p_area}, {p_cof}, {p_stick}")
+    print(f"wrote {out}, {p_area}, {p_map}, {p_cof}, {p_stick}")
     return 0
