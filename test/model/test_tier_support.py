@@ -1,4 +1,5 @@
-"""Tiers refuse what they do not implement (fingerpad, tissue law, adhesive friction, shear area), naming who does."""
+"""Tiers refuse what they do not implement (fingerpad, tissue law and its shear column, adhesive friction, shear area),
+naming who does."""
 
 from __future__ import annotations
 
@@ -25,7 +26,8 @@ def test_bundle_runs_the_fingerpad() -> None:
 @pytest.mark.parametrize(
     ("change", "match"),
     [
-        ({"tier": "surface", "tissue_exponent": 2.0}, r"tier = 'surface' does not implement the tissue law"),
+        ({"tier": "surface", "tissue_exponent": 2.0, "tissue_shear": "densifying"},
+         r"tier = 'surface' does not implement tissue_shear = 'densifying'"),
         ({"tier": "seed", "tissue_exponent": 2.0}, r"tier = 'seed' does not implement the tissue law"),
         ({"tier": "surface", "shear_area_reduction": 0.1}, r"tier = 'surface' does not implement shear_area"),
         ({"tier": "lumped", "friction_law": "adhesive"}, r"tier = 'lumped' does not implement friction_law"),

@@ -70,7 +70,8 @@ def register(name: str) -> Callable[[SolverFactory], SolverFactory]:
 # running it with the parts it knows and silently ignoring the rest.
 FINGERPAD_TIERS = ("bundle",)  # theta live, the tissue law, bulk compliance and torsional roll (_FingerpadPath)
 SHEAR_AREA_TIERS = ("bundle",)  # shear_area_reduction (bundle._sums)
-TISSUE_TIERS = ("bundle",)  # tissue_exponent: the densifying column law f = k_n c / (1 - c/l0)^q (bundle kernel)
+TISSUE_TIERS = ("bundle", "surface")  # tissue_exponent: the column law f = k_n c / (1 - c/l0)^q (tissue.py)
+TISSUE_SHEAR_TIERS = ("bundle",)  # tissue_shear = densifying: k_t with the law's secant (the bundle kernel)
 FRICTION_LAW_TIERS = {"adhesive": ("bundle", "surface", "seed")}  # lumped has closed forms for coulomb, rubber only
 
 
@@ -86,6 +87,12 @@ def check_support(config: FingertipConfig) -> None:
         raise ConfigError(
             f"tier = {tier!r} does not implement the tissue law: tissue_exponent = {config.tissue_exponent!r} must "
             f"be 0 for this tier; use tier = {' or '.join(repr(t) for t in TISSUE_TIERS)}"
+        )
+    if config.tissue_exponent != 0.0 and config.tissue_shear == "densifying" and tier not in TISSUE_SHEAR_TIERS:
+        raise ConfigError(
+            f"tier = {tier!r} does not implement tissue_shear = 'densifying' (its system matrix keeps each "
+            f"cantilever's shear stiffness): use tissue_shear = 'linear' or tier = "
+            f"{' or '.join(repr(t) for t in TISSUE_SHEAR_TIERS)}"
         )
     if config.bulk_stiffness != 0.0 and config.shape != "fingerpad":
         raise ConfigError(

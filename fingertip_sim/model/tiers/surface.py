@@ -72,6 +72,7 @@ from fingertip_sim.model.state import (
 )
 from fingertip_sim.model.surface import ContactMesh, SurfaceMesh, plane_stress_lame
 from fingertip_sim.model.tiers import classify_phase, moment_origin, register
+from fingertip_sim.model.tissue import column_energy, column_forces, energy_integral
 
 IntArray = npt.NDArray[np.int64]
 # The neighbour columns of the system's rows and of the coarse levels' blocks: unsigned, so that numba indexes with
@@ -86,13 +87,13 @@ _LEVEL_SLACK = 1
 _FACTOR_CACHE = 24
 _WIDTH = 8  # neighbours per row of the membrane's block pattern (a lattice's Delaunay mesh has at most 8)
 # Fast path buffers: rows of the packed node data, of the work array, columns of the outputs, totals.
-N_X, N_Y, N_GAP, N_AREA, N_KN, N_KT, N_MASS = range(7)
+N_X, N_Y, N_GAP, N_AREA, N_KN, N_KT, N_MASS, N_L0 = range(8)
 W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_GX, W_GY, W_SPEED, W_TANGENT, W_ROWS = range(11)
 # rows of the (S_ROWS, N, 2) state
 S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_DROOT, S_OFFV, S_RHO, S_ROWS = range(12)
 # The kernel's scalars (``_advance``): settings, state carried between calls, and its sweep counts.
 C_DT, C_TOL, C_MAX_SWEEPS, C_RUBBER, C_DAMPED, C_ORIGIN_Z, C_THETA, C_FRESH, C_NSTATE = range(9)
-C_ITER, C_SWEEPS, C_CAPPED, C_KSCALE, C_DEPTH, C_CAPACITY, C_NENERGY, C_ROWS = 9, 10, 11, 12, 13, 14, 15, 16
+C_ITER, C_SWEEPS, C_CAPPED, C_KSCALE, C_DEPTH, C_CAPACITY, C_NENERGY, C_Q, C_ROWS = 9, 10, 11, 12, 13, 14, 15, 16, 17
 O_POS, O_FN, O_FRICTION, O_DISP = 0, 3, 4, 6
 T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC = 0, 3, 6, 7, 8, 9, 12
 # A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
@@ -222,8 +223,20 @@ class ContactSurface:
         return np.stack([x0 + stage.x, y0 + stage.y], axis=1)
 
     def normal_forces(self, nodes: IntArray, depth: float) -> FloatArray:
+        """The touching columns' normal forces: linear, or the tissue law for tissue_exponent > 0 (tissue.py)."""
         b = self.bundle
-        return np.asarray(b.k_normal[nodes] * (depth - b.gap[nodes]))
+        out = np.empty(nodes.size)
+        column_forces(depth, b.gap[nodes], b.k_normal[nodes], b.length[nodes], self.config.tissue_exponent, out,
+                      np.empty(nodes.size))
+        return out
+
+    def normal_energy(self, nodes: IntArray, depth: float) -> float:
+        """The touching columns' stored normal energy (the integral of their force over the compression)."""
+        b = self.bundle
+        q = self.config.tissue_exponent
+        return float(sum(column_energy(depth - g, k, l0, q)
+                         for g, k, l0 in zip(b.gap[nodes].tolist(), b.k_normal[nodes].tolist(),
+                                             b.length[nodes].tolist(), strict=True)))
 
     def limits(self, fn: FloatArray, area: FloatArray) -> tuple[FloatArray, FloatArray]:
         out_s = np.empty_like(fn)
@@ -508,7 +521,8 @@ class SurfaceSolver:
         o = b.order
         size = b.size
         self._nodes = np.ascontiguousarray(
-            np.stack([b.x[o], b.y[o], b.gap[o], b.area[o], b.k_normal[o], b.k_tangential[o], self.surface.node_mass[o]])
+            np.stack([b.x[o], b.y[o], b.gap[o], b.area[o], b.k_normal[o], b.k_tangential[o], self.surface.node_mass[o],
+                      b.length[o]])
         )
         lame = self.surface.lame
         # p, v, v_old, anchor, root_prev, root, e0, friction, root step, the last sweep's A_off v and residual
@@ -526,6 +540,7 @@ class SurfaceSolver:
         self._ctl[C_RUBBER] = 1.0 if self.rubber else 0.0
         self._ctl[C_DAMPED] = 1.0 if (lame[2] != 0.0 or lame[3] != 0.0) else 0.0
         self._ctl[C_ORIGIN_Z] = bundle.shape.base_height + config.sensor_height
+        self._ctl[C_Q] = config.tissue_exponent
         self._row = np.zeros((1, 6))  # step(): the stage as a one-row batch
         self._batch_row = np.zeros((1, len(BATCH_COLUMNS)))
         self._no_contact = np.zeros(len(BATCH_COLUMNS))
@@ -804,7 +819,7 @@ class SurfaceSolver:
         self.root_prev = root
         state = s.output(stage, self.p, root, fn, friction, stuck, mats.area)
         u = (self.p - root).ravel()
-        energy = 0.5 * float(np.dot(fn, fn / s.bundle.k_normal[nodes])) + 0.5 * float(u @ (mats.stiffness @ u))
+        energy = s.normal_energy(nodes, stage.depth) + 0.5 * float(u @ (mats.stiffness @ u))
         if self.rubber:
             e = self.p - self.anchor
             energy += 0.5 * float(np.sum(k_c * np.einsum("ij,ij->i", e, e)))
@@ -1899,6 +1914,7 @@ def _prepare(
     same_load: bool,
     capacity: float,
     normal_energy: float,
+    q: float,
     ku: FloatArray,
     st: FloatArray,
     stuck: BoolArray,
@@ -1907,7 +1923,8 @@ def _prepare(
 ) -> tuple[float, float]:
     """Roots, normal forces, limits, the step's right-hand side and the warm start; returns the force scale of
     the stopping test (the sum of the static limits, at least ``_MIN_CAPACITY`` times the normal load) and the
-    normal springs' energy, sum_i 1/2 f_n,i^2 / k_n,i.
+    normal springs' energy: sum_i 1/2 f_n,i c_i for the linear column (c_i = depth - g_i), the integral of the
+    tissue law f = k_n c / (1 - c/l0)^q (``tissue.py``) for q > 0.
 
     Nodes n_prev..n-1 have just touched down: unstrained at their roots, at rest, stuck (as the reference).
     b = M v^n - dt K (p^n - r^{n+1}) + dt C r', with r' = (r^{n+1} - r^n) / dt (C r' only if ``damped``).
@@ -1932,6 +1949,7 @@ def _prepare(
     kn = nodes[N_KN]
     kt = nodes[N_KT]
     mass = nodes[N_MASS]
+    l0 = nodes[N_L0]
     fn = work[W_FN]
     fs = work[W_FS]
     fk = work[W_FK]
@@ -1939,8 +1957,15 @@ def _prepare(
     if not same_load:
         normal_energy = 0.0
         for i in range(n):
-            fn[i] = kn[i] * (depth - gap[i])
-            normal_energy += 0.5 * fn[i] * (depth - gap[i])  # f_n = k_n (d - g), without the division
+            c = depth - gap[i]
+            if q == 0.0:
+                fn[i] = kn[i] * c
+                normal_energy += 0.5 * fn[i] * c  # f_n = k_n c, without the division
+            else:  # the stage keeps depth < the base height, so c < l0 = H - g (check_stage)
+                eps = c / l0[i]
+                secant = (1.0 - eps) ** -q
+                fn[i] = kn[i] * c * secant
+                normal_energy += kn[i] * l0[i] * l0[i] * energy_integral(eps, secant, q)
         friction_limits(fparams, fn[:n], area[:n], fs[:n], fk[:n])
         gamma = fparams[P_GAMMA]
         viscous = fparams[P_VISCOUS]
@@ -2271,7 +2296,7 @@ def _advance(
         same_load = n_state == n and depth == ctl[C_DEPTH]
         capacity, normal_energy = _prepare(
             n, n_prev, depth, sx, sy, cth, sth, dt, nodes, fparams, ncol, ofd, dg, damped and not same, same,
-            same_load, ctl[C_CAPACITY], ctl[C_NENERGY], ku, st, stuck, work, b,
+            same_load, ctl[C_CAPACITY], ctl[C_NENERGY], ctl[C_Q], ku, st, stuck, work, b,
         )  # fmt: skip
         ctl[C_DEPTH] = depth
         ctl[C_CAPACITY] = capacity
