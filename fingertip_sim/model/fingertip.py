@@ -52,7 +52,7 @@ class Fingertip:
     @property
     def max_depth(self) -> float:
         """Deepest admissible stage depth [m]: the base plane reaching the plate, or for a fingerpad with bulk
-        compliance the stage depth of a 50 N normal force (``tiers.bundle.MAX_PAD_FORCE``)."""
+        compliance the stage depth of a 50 N normal force (``tiers.fingerpad_path.MAX_PAD_FORCE``)."""
         return self._max_depth
 
     def max_stable_dt(self) -> float | None:

@@ -16,7 +16,7 @@ from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.params import replace_validated
 from fingertip_sim.model.shapes import fingerpad_of
 from fingertip_sim.model.state import StageInput
-from fingertip_sim.model.tiers.bundle import THETA_RESOLUTION
+from fingertip_sim.model.tiers.fingerpad_path import THETA_RESOLUTION
 from fingertip_sim.model.tissue import bulk_yield
 
 DT = 1e-3
@@ -135,12 +135,12 @@ def test_roll_lifts_the_trailing_edge_and_sets_the_sign_of_the_area_change() -> 
     for sign in (1.0, -1.0):
         ft = Fingertip(pad(roll_compliance=5.0, mu_static=1.0, mu_kinetic=1.0))
         s0 = ft.step(StageInput(depth=2.0e-3, theta=math.radians(45.0)), DT)
-        b0 = ft.solver._pad._current.nodes  # type: ignore[attr-defined]
+        b0 = ft.solver._pad.current.nodes  # type: ignore[attr-defined]
         before = {(round(x * 1e4), round(y * 1e4)) for x, y in zip(b0.x[: s0.n_contact], b0.y[: s0.n_contact],
                                                                    strict=True)}
         for k in range(1, 80):
             s = ft.step(StageInput(depth=2.0e-3, x=sign * 1e-4 * k, theta=math.radians(45.0)), DT)
-        b1 = ft.solver._pad._current.nodes  # type: ignore[attr-defined]
+        b1 = ft.solver._pad.current.nodes  # type: ignore[attr-defined]
         after = {(round(x * 1e4), round(y * 1e4)) for x, y in zip(b1.x[: s.n_contact], b1.y[: s.n_contact],
                                                                   strict=True)}
         areas[sign] = s.contact_area / s0.contact_area - 1.0
@@ -172,7 +172,7 @@ def test_preset_slides_with_adhesive_friction_and_the_shear_reduced_area() -> No
 def test_orientation_cache_size_does_not_change_a_run(monkeypatch: pytest.MonkeyPatch) -> None:
     """A rolling slide through more orientations than the cache holds: evicted orientations lend their buffers
     to new ones; the run is the same, to the bit, as with room for every orientation."""
-    from fingertip_sim.model.tiers import bundle as tier
+    from fingertip_sim.model.tiers import fingerpad_path
 
     def run() -> list[tuple[float, ...]]:
         ft = Fingertip(pad(roll_compliance=60.0, friction_law="adhesive"))
@@ -183,9 +183,9 @@ def test_orientation_cache_size_does_not_change_a_run(monkeypatch: pytest.Monkey
         assert ft.solver.orientation_rebuilds > 6  # type: ignore[attr-defined]
         return out
 
-    monkeypatch.setattr(tier, "_BUNDLE_CACHE", 1000)
+    monkeypatch.setattr(fingerpad_path, "ORIENTATION_CACHE", 1000)
     roomy = run()
-    monkeypatch.setattr(tier, "_BUNDLE_CACHE", 2)
+    monkeypatch.setattr(fingerpad_path, "ORIENTATION_CACHE", 2)
     assert run() == roomy
 
 

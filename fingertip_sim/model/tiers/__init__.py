@@ -68,7 +68,7 @@ def register(name: str) -> Callable[[SolverFactory], SolverFactory]:
 
 # What only some tiers implement: a tier not listed for a feature refuses it (``check_support``) instead of
 # running it with the parts it knows and silently ignoring the rest.
-FINGERPAD_TIERS = ("bundle",)  # theta live, the tissue law, bulk compliance and torsional roll (_FingerpadPath)
+FINGERPAD_TIERS = ("bundle",)  # theta live, the tissue law, bulk compliance and torsional roll (fingerpad_path)
 SHEAR_AREA_TIERS = ("bundle",)  # shear_area_reduction (bundle._sums)
 TISSUE_TIERS = ("bundle", "surface")  # tissue_exponent: the column law f = k_n c / (1 - c/l0)^q (tissue.py)
 TISSUE_SHEAR_TIERS = ("bundle",)  # tissue_shear = densifying: k_t with the law's secant (the bundle kernel)

@@ -29,19 +29,10 @@ step returns ``no_contact_state()`` without touching any per-node array. Per-nod
 same gap order, so row j is the same cantilever for as long as it stays in contact. They are views
 of the solver's buffers, valid until the next step (copy them to keep them).
 
-The fingerpad (``shape = fingerpad``) takes a Python path around the same kernel (``_FingerpadPath``):
-its gap depends on theta, so the contact set is rebuilt and re-sorted when the orientation changes
-while anything touches (``bundle.FingerpadLattice``: the section once per lattice column, the sort started
-from the current order; orientations cached by theta, quantised to ``THETA_RESOLUTION``, as cells, gaps and
-per-column values, so a constant theta costs one dict look-up and a cached one a refill of the kernel's
-working buffer), with each node's anchor and stick flag carried across by lattice cell. The orientation used
-is theta_eff = theta + c_roll M_roll (``fingerpad.effective_theta``, the torsional roll) with M_roll from
-the *previous* step's force (tangential, and normal through the touch point's shift) and roll: a
-one-step lag, at the 1-2.5 kHz of the node far faster than the roll's own dynamics. The roll is about
-the finger's axis, held by the rig, so rolling to theta_eff changes the pad's penetration by
-H(theta_eff) - H(theta) (H the axis height above the touch point);
-the stage's depth is counted from first touch at the commanded theta. The finger's bulk compliance is
-in series (``tissue.local_depth``): the kernel gets the pad depth d with d + delta_b(F(d)) = delta.
+The fingerpad (``shape = fingerpad``) takes a Python path around the same kernel (``fingerpad_path``: live
+theta, torsional roll, bulk compliance): this solver is its ``OrientedKernel``, one working buffer filled from
+an orientation's per-column values on a switch, each node's anchor and stick flag carried across by lattice
+cell.
 
 One numba kernel (``bundle_run``) advances K steps; ``step`` calls it with K = 1 and per-node
 outputs, ``run`` with the whole batch and totals only, so the two paths give identical results.
@@ -59,9 +50,8 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from fingertip_sim.model.bundle import Bundle, FingerpadLattice, SortedNodes
+from fingertip_sim.model.bundle import Bundle
 from fingertip_sim.model.config import FingertipConfig
-from fingertip_sim.model.fingerpad import effective_theta, lowest_point, section_angle
 from fingertip_sim.model.friction import (
     ADHESIVE,
     COULOMB,
@@ -76,7 +66,6 @@ from fingertip_sim.model.friction import (
     friction_limits,
     series_stiffness,
 )
-from fingertip_sim.model.shapes import Shape
 from fingertip_sim.model.state import (
     B_AREA,
     B_ENERGY,
@@ -97,7 +86,8 @@ from fingertip_sim.model.state import (
     pack_state,
 )
 from fingertip_sim.model.tiers import register
-from fingertip_sim.model.tissue import BULK_REFERENCE, _local_depth, column_force, energy_integral, total_force
+from fingertip_sim.model.tiers.fingerpad_path import FingerpadPath, Oriented, carried_rows
+from fingertip_sim.model.tissue import column_force, energy_integral
 
 # Rows of the packed per-node buffer: constants, the anchors (state), per-node outputs, rubber limits.
 R_X, R_Y, R_GAP, R_AREA, R_KN, R_KT, R_INV_KT = range(7)
@@ -110,11 +100,6 @@ N_ROWS = 21
 # Slots after the friction parameters in the kernel's parameter array.
 C_NSTATE, C_BASE, C_SENSOR, C_Q, C_DT, C_WRITE, C_SHEAR, C_SHRINK = range(N_PARAMS, N_PARAMS + 8)
 PHASES = tuple(Phase)
-THETA_RESOLUTION = math.radians(0.05)  # fingerpad: orientations closer than this share one bundle [rad]
-# fingerpad: orientations kept per solver (LRU; ~70 kB each at 0.25 mm): 12.8 deg of roll at THETA_RESOLUTION,
-# so sliding back and forth re-sorts only while the roll first reaches an orientation
-_BUNDLE_CACHE = 256
-MAX_PAD_FORCE = 50.0  # fingerpad with bulk compliance: the facade's depth limit is the stage depth of this force [N]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")  # IEEE division: no zero check in the loop
@@ -387,7 +372,8 @@ class BundleSolver:
         self._out1 = np.zeros((1, len(BATCH_COLUMNS)))
         self._out_row = self._out1[0]
         self._views: tuple[int, NodeArrays] | None = None
-        self._pad = _FingerpadPath(self, bundle) if bundle.shape.name == "fingerpad" else None
+        self._block = np.zeros(0)  # fingerpad: the kernel buffer of every orientation, views of its front
+        self._pad = FingerpadPath(config, bundle, self) if bundle.shape.name == "fingerpad" else None
         if self._pad is None:  # the default shapes skip the fingerpad test on the hot path
             self.step = self.kernel_step  # type: ignore[method-assign]
 
@@ -419,6 +405,41 @@ class BundleSolver:
         if self._pad is not None:
             return self._pad.step(stage, dt)
         return self.kernel_step(stage, dt)
+
+    def start(self, first: Oriented) -> None:
+        """Fingerpad: one working block for every orientation's buffer, the first orientation's filled in."""
+        self._block = np.zeros(N_ROWS * first.row_of.size)  # row_of spans the lattice: any orientation fits
+        self._buf = self._working(first)
+
+    def _working(self, o: Oriented) -> FloatArray:
+        """The kernel buffer of orientation ``o``: the front of the working block, o's constant rows filled in."""
+        s = o.nodes
+        buf = self._block[: N_ROWS * s.size].reshape(N_ROWS, s.size)
+        _fill_constants(buf, s.cells, s.col, s.gap, s.xs, s.y_of_cell, s.k_normal_col, s.k_tangential_col,
+                        s.length_col, s.tile)
+        return buf
+
+    def switch(self, new: Oriented, old: Oriented, touching: int, sx: float, sy: float) -> None:
+        """State of the new contact prefix: the anchors and stick flags carried by lattice cell, fresh (stuck at
+        the root) otherwise."""
+        n_old = int(self._params[C_NSTATE])
+        # the old state out of the working block first: the new orientation's view of it has another row length
+        old_ax = self._buf[R_AX, :n_old].copy()
+        old_ay = self._buf[R_AY, :n_old].copy()
+        old_stuck = self._stuck[:n_old]
+        b = self._working(new)
+        b[R_AX, :touching] = b[R_X, :touching] + sx
+        b[R_AY, :touching] = b[R_Y, :touching] + sy
+        stuck = np.ones(new.size, dtype=np.bool_)
+        if n_old:
+            kept, rows = carried_rows(new, old, n_old, touching)
+            b[R_AX, rows] = old_ax[kept]
+            b[R_AY, rows] = old_ay[kept]
+            stuck[rows] = old_stuck[kept]
+        self._buf = b
+        self._stuck = stuck
+        self._views = None
+        self._params[C_NSTATE] = float(touching)
 
     def kernel_step(self, stage: StageInput, dt: float) -> ContactState:
         """One kernel step with ``stage.depth`` as the pad's own depth (no theta, roll or bulk handling)."""
@@ -506,221 +527,3 @@ def _fill_constants(buf: FloatArray, cells: npt.NDArray[np.int32], col: npt.NDAr
         buf[R_KT, i] = kt_col[c]
         buf[R_INV_KT, i] = 1.0 / kt_col[c]
         buf[R_L0, i] = l0_col[c]
-
-
-@dataclasses.dataclass
-class _Oriented:
-    """The fingerpad at one (quantised) orientation: its cantilevers in gap order and where each lattice cell's
-    node is. The kernel buffer (constants, state, outputs) is one working buffer for all orientations, filled
-    on a switch (``_FingerpadPath._working``), so a cached orientation is small (cells, gaps, two rows)."""
-
-    theta: float
-    nodes: SortedNodes  # cells and gaps per node, the rest per lattice column
-    row_of: npt.NDArray[np.int32]  # a lattice cell's row, -1 where this orientation has no node
-    d_max: float  # the pad depth at which its first column is fully compressed [m]
-    # the normal law's rows of the nodes that can touch (the bulk solve's, every step)
-    k_normal: FloatArray
-    length: FloatArray
-
-    @property
-    def shape(self) -> Shape:
-        return self.nodes.shape
-
-    @property
-    def cells(self) -> npt.NDArray[np.int32]:
-        return self.nodes.cells
-
-    @property
-    def gap(self) -> FloatArray:
-        return self.nodes.gap
-
-    @property
-    def size(self) -> int:
-        return self.nodes.size
-
-
-class _FingerpadPath:
-    """The fingerpad around the bundle kernel: live theta, torsional roll, bulk compliance (module docstring)."""
-
-    def __init__(self, solver: BundleSolver, bundle: Bundle) -> None:
-        self.solver = solver
-        c = solver.config
-        self.roll = c.roll_compliance
-        self.k_bulk = c.bulk_stiffness if c.bulk_stiffness > 0.0 else math.inf
-        self.m_bulk = c.bulk_exponent
-        self.q = c.tissue_exponent
-        self._cache: dict[int, _Oriented] = {}
-        self._touch_points: dict[int, tuple[float, float]] = {}
-        self._lattice = FingerpadLattice(c)
-        # the kernel's buffer for every orientation: (N_ROWS, n) views of the front of one block
-        self._block = np.zeros(N_ROWS * self._lattice.size)
-        self.rebuilds = 0  # orientations built (cache misses): each a contact re-sort in the step that needs it
-        self._bundle: Bundle | None = bundle
-        first = self._make(bundle.shape.theta, first=True)
-        self._cache[self._key(bundle.shape.theta)] = first
-        self._current = first
-        solver._buf = self._working(first)
-        self._key_now = self._key(bundle.shape.theta)
-        self.last_force_x = 0.0
-        self.last_force_z = 0.0
-        self.theta_eff = bundle.shape.theta
-        self.pad_depth = 0.0
-        self._delta = 0.0  # the last step's depth into the pad (stage depth + roll), for the next guess
-        self._pad_rate = 1.0  # d(pad depth) / d(delta) over the last two solves, in [0, 1]
-
-    @staticmethod
-    def _key(theta: float) -> int:
-        return round(theta / THETA_RESOLUTION)
-
-    def _touch(self, theta: float) -> tuple[float, float]:
-        """(X0, -H): the touch point relative to the axis at the quantised ``theta`` (the bundles' orientation) [m]."""
-        key = self._key(theta)
-        point = self._touch_points.get(key)
-        if point is None:  # a few per step otherwise; the keys are bounded by +-90 deg / THETA_RESOLUTION
-            c = self.solver.config
-            t = key * THETA_RESOLUTION
-            point = lowest_point(c.fingerpad_major, c.fingerpad_minor,
-                                 section_angle(t, c.fingerpad_major, c.fingerpad_minor))
-            self._touch_points[key] = point
-        return point
-
-    def _axis_height(self, theta: float) -> float:
-        """H at the quantised ``theta`` (the orientation the bundles are built at) [m]."""
-        return -self._touch(theta)[1]
-
-    def _make(self, theta: float, first: bool = False) -> _Oriented:
-        """The orientation ``theta`` (the first from scratch, the others sorted from the current one's order)."""
-        nodes = self._lattice.sorted_nodes(theta, None if first else self._current.cells)
-        self.rebuilds += not first
-        row_of = np.full(self._lattice.size, -1, dtype=np.int32)
-        row_of[nodes.cells] = np.arange(nodes.size, dtype=np.int32)
-        length = nodes.length
-        d_max = float(np.min(nodes.gap + length))
-        reach = int(np.searchsorted(nodes.gap, d_max))  # no node at or beyond d_max ever touches
-        return _Oriented(theta, nodes, row_of, d_max, nodes.k_normal[:reach], length[:reach])
-
-    def _working(self, o: _Oriented) -> FloatArray:
-        """The kernel buffer of orientation ``o``: the front of the working block, o's constant rows filled in."""
-        s = o.nodes
-        buf = self._block[: N_ROWS * s.size].reshape(N_ROWS, s.size)
-        _fill_constants(buf, s.cells, s.col, s.gap, s.xs, s.y_of_cell, s.k_normal_col, s.k_tangential_col,
-                        s.length_col, s.tile)
-        return buf
-
-    def bundle(self) -> Bundle:
-        """The current orientation's ``Bundle`` (built on demand: the kernel needs only the packed buffer)."""
-        o = self._current
-        if self._bundle is None or self._bundle.shape.theta != o.theta:
-            self._bundle = self._lattice.at(o.theta)
-        return self._bundle
-
-    def reset(self) -> None:
-        self.last_force_x = 0.0
-        self.last_force_z = 0.0
-        self.pad_depth = 0.0
-        self._delta = 0.0
-        self._pad_rate = 1.0
-
-    def max_stage_depth(self) -> float:
-        o = self._current
-        if math.isinf(self.k_bulk):
-            return o.shape.max_depth
-        # the densifying columns make any stage depth reachable (d -> d_max as F -> inf): cap the force instead
-        kn, l0 = o.k_normal, o.length
-        gap = o.gap[: kn.shape[0]]
-        lo, hi = 0.0, o.d_max * (1.0 - 1.0e-9)
-        if total_force(hi, gap, kn, l0, self.q) > MAX_PAD_FORCE:
-            for _ in range(80):
-                mid = 0.5 * (lo + hi)
-                over = total_force(mid, gap, kn, l0, self.q) > MAX_PAD_FORCE
-                lo, hi = (lo, mid) if over else (mid, hi)
-        else:  # a soft pad that never carries the cap, even fully compressed (seed 002's near-linear fit)
-            lo = hi
-        f = total_force(lo, gap, kn, l0, self.q)
-        return float(lo + BULK_REFERENCE * (f / self.k_bulk) ** (1.0 / self.m_bulk))
-
-    def _orient(self, theta: float) -> tuple[_Oriented, _Oriented]:
-        """The bundle at ``theta`` (cached); returns (new, old)."""
-        key = self._key(theta)
-        old = self._current
-        if key == self._key_now:
-            return old, old
-        new = self._cache.pop(key, None)
-        if new is None:
-            new = self._make(key * THETA_RESOLUTION)
-            if len(self._cache) >= _BUNDLE_CACHE:
-                self._cache.pop(next(iter(self._cache)))
-        self._cache[key] = new  # most recent last
-        self._current = new
-        self._key_now = key
-        return new, old
-
-    def _carry(self, new: _Oriented, old: _Oriented, k_new: int, sx: float, sy: float) -> None:
-        """State of the new contact prefix: carried by lattice cell, fresh (stuck at the root) otherwise."""
-        solver = self.solver
-        n_old = int(solver._params[C_NSTATE])
-        # the old state out of the working block first: the new orientation's view of it has another row length
-        old_ax = solver._buf[R_AX, :n_old].copy()
-        old_ay = solver._buf[R_AY, :n_old].copy()
-        old_stuck = solver._stuck[:n_old]
-        b = self._working(new)
-        b[R_AX, :k_new] = b[R_X, :k_new] + sx
-        b[R_AY, :k_new] = b[R_Y, :k_new] + sy
-        stuck = np.ones(new.size, dtype=np.bool_)
-        if n_old:
-            rows = new.row_of[old.cells[:n_old]]
-            kept = (rows >= 0) & (rows < k_new)
-            rows = rows[kept]
-            b[R_AX, rows] = old_ax[kept]
-            b[R_AY, rows] = old_ay[kept]
-            stuck[rows] = old_stuck[kept]
-        solver._buf = b
-        solver._stuck = stuck
-        solver._views = None
-        solver._params[C_NSTATE] = float(k_new)
-
-    def step(self, stage: StageInput, dt: float) -> ContactState:
-        theta = stage.theta
-        if self.roll > 0.0:
-            # the moment of the previous step's plate force about the held axis, at that step's roll: the
-            # tangential force H below the axis, the normal force at the touch point X0(theta_eff), counted
-            # from X0(theta) where the rig's hold balances it (fingerpad.rolling_moment)
-            x_prev, z_prev = self._touch(self.theta_eff)
-            x_held = self._touch(theta)[0]
-            theta_eff = effective_theta(theta, self.last_force_x, -z_prev, self.roll, self.last_force_z,
-                                        x_prev - x_held)
-        else:
-            theta_eff = theta
-        delta = stage.depth
-        if self.roll > 0.0:  # the roll is about the held axis: the touch point moves by H(theta_eff) - H(theta)
-            delta += self._axis_height(theta_eff) - self._axis_height(theta)
-        if delta > 0.0:
-            new, old = self._orient(theta_eff)
-        else:  # nothing touches at any orientation: no re-sort while the finger turns off the plate
-            new = old = self._current
-        if delta <= 0.0 or math.isinf(self.k_bulk):
-            if delta >= new.d_max:
-                raise ValueError(
-                    f"stage.depth = {stage.depth!r} m fully compresses a tissue column at theta = "
-                    f"{math.degrees(new.theta):.2f} deg: the pad depth must be < {new.d_max:g} m"
-                )
-            d = delta
-        else:
-            d_cap = new.d_max * (1.0 - 1.0e-9)
-            n = int(np.searchsorted(new.gap, min(delta, d_cap)))  # d <= delta: only these can touch
-            # the guess: the last pad depth moved on by the last two solves' rate (one Newton evaluation)
-            guess = self.pad_depth + (delta - self._delta) * self._pad_rate if self.pad_depth > 0.0 else -1.0
-            d = float(_local_depth(delta, d_cap, new.gap[:n], new.k_normal[:n], new.length[:n], self.q,
-                                   self.k_bulk, self.m_bulk, 1.0e-12, guess))
-            if self.pad_depth > 0.0 and abs(delta - self._delta) > 1.0e-12:
-                self._pad_rate = min(max((d - self.pad_depth) / (delta - self._delta), 0.0), 1.0)
-        self._delta = delta
-        if new is not old:
-            self._carry(new, old, int(np.searchsorted(new.gap, d)), stage.x, stage.y)
-        self.theta_eff = theta_eff
-        self.pad_depth = d
-        state = self.solver.kernel_step(StageInput(d, stage.x, stage.y, stage.vx, stage.vy, theta_eff), dt)
-        self.last_force_x = float(state.force[0])
-        self.last_force_z = float(state.force[2])
-        return state
-
