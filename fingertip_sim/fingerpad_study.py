@@ -44,6 +44,20 @@ HOLD = 1.0  # s of normal loading before the slide (the stage rotates first, the
 STROKE = 0.6  # s of sliding (12 mm at 20 mm/s)
 STEADY_SHARE = 0.3  # the last 30 % of the stroke is "steady sliding"
 DIRECTIONS = {"radial": 1.0, "ulnar": -1.0}
+# The skin over the tissue columns, for the surface tier's membrane: seed 001's FE model (its Table 2.1), stratum
+# corneum E = 1 MPa, 0.1 mm thick; epidermis Mooney-Rivlin C10 = -50, C01 = 70 kPa, small-strain E = 6 (C10 + C01)
+# = 120 kPa, 0.6 mm. (E [Pa], thickness [m]); the dermis and the subcutis below are the cantilevers' tissue.
+SKIN_LAYERS = ((1.0e6, 0.1e-3), (120.0e3, 0.6e-3))
+
+
+def skin_config(config: FingertipConfig) -> FingertipConfig:
+    """``config`` in the ``surface`` tier with ``SKIN_LAYERS`` as its membrane: their total thickness and the modulus
+    of their summed in-plane stiffness, sum(E h) / sum(h) (172 N/m over 0.7 mm); elastic, since no source in this
+    repository gives the skin's in-plane viscosity."""
+    h = sum(t for _, t in SKIN_LAYERS)
+    eh = sum(e * t for e, t in SKIN_LAYERS)
+    return replace_validated(config, tier="surface", surface_thickness=h,  # type: ignore[no-any-return]
+                             surface_stiffness=eh / h / config.youngs_modulus, viscosity=0.0)
 
 
 def slide_scene(theta_deg: float, direction: str, force: float = 1.0) -> Scene:

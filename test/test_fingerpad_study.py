@@ -180,12 +180,13 @@ def test_command_writes_figures_and_section(tmp_path: Path, forces: str) -> None
     assert "radial 45 deg: shrinks" in text
     assert ("Grid check: the same parameters at 1 mm spacing" in text) is (forces != "1")
     found = tables(text)
-    assert len(found) == 4  # area change at 1 N, area change by force, contact edges, CoF
+    assert len(found) == 5  # area change at 1 N, area change by force, contact edges, CoF, the surface tier
     for t in found:
         assert len(t) >= 3, t  # header, rule and at least one row
         assert all(line.count("|") == t[0].count("|") for line in t)
-    area, by_force, edges, cof = found
+    area, by_force, edges, cof, surface = found
     assert len(edges) == 2 + 4  # 2 angles x 2 directions at 1 N
+    assert len(surface) == 2 + 4 and "The surface tier: the skin as a membrane" in text
     assert len(by_force) == 2 + 2  # one row per angle
     assert by_force[0].count("|") == 2 + 2 * len({float(forces), 1.0})  # radial and ulnar per force (1 N always)
     assert [row.split("|")[1].strip() for row in area[2:]] == ["0", "45"]

@@ -747,9 +747,13 @@ MODEL_NOTES = """
   new orientation while theta_eff moves takes up to about 1 ms; 256 orientations, 12.8 deg of roll, stay
   cached, so sliding back and forth builds each once); the node holds 1 kHz on it (bench/NODE_RATE.md). At 0.5
   mm a step costs about 0.1 ms (10x real time), the sliding predictions within 1 percentage point (area
-  change) and 1 % (CoF) of a 0.18 mm reference (the same bench's trade table). The `lumped`,
-  `surface` and `seed` tiers do not implement the fingerpad (nor the tissue law) and refuse
-  `shape = fingerpad` with a ConfigError naming the `bundle` tier (`tiers.check_support`). The normal-loading results
+  change) and 1 % (CoF) of a 0.18 mm reference (the same bench's trade table). The `surface`
+  tier runs the same fingerpad path (`tiers/fingerpad_path.py`: orientations, roll, bulk compliance; the
+  tissue law and its densifying shear column in its kernel) with a membrane coupling the contact's free ends
+  (each orientation its own membrane and coarse levels, ~7 ms at 0.5 mm, cached; membrane off and massless it
+  repeats the bundle tier's runs, test_surface_fingerpad.py); the sliding section compares the two. The
+  `lumped` and `seed` tiers do not implement the fingerpad (nor the tissue law) and refuse `shape = fingerpad`
+  with a ConfigError naming the `bundle` and `surface` tiers (`tiers.check_support`). The normal-loading results
   above come from the calibration's forward model (`calibration.NormalResponse`: bundle geometry +
   tissue law + bulk compliance, exact for independent cantilevers under normal load; the bundle tier's
   press gives the same stage depth at a force, test_bundle_fingerpad.py).

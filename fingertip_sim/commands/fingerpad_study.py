@@ -61,6 +61,8 @@ def register(sub: Any) -> None:
                    help="grid (log roll compliance, beta) of the prediction band around the fit; 0: no band "
                         "(also when a parameter is given)")
     p.add_argument("--band-level", type=float, default=0.68, help="level of the band's likelihood-ratio region")
+    p.add_argument("--no-surface", action="store_true",
+                   help="skip the surface-tier runs (the skin as a membrane over the same pad)")
     p.add_argument("--write-params", action="store_true",
                    help="add the fitted roll, beta and sliding settings to --params")
     p.add_argument("--quiet", action="store_true")
@@ -143,7 +145,8 @@ def stick_figure(runs: list[fs.SlideResult], path: Path, other_laws: dict[str, l
         (line,) = ax.plot(q, s, label=f"model ({law}), {r.direction} {r.theta_deg:g} deg, {r.force:g} N")
         q_max = max(q_max, float(q.max()))
         colours[r.theta_deg] = line.get_color()
-    for (name, law_runs), style in zip((other_laws or {}).items(), ("-.", (0, (5, 1, 1, 1, 1, 1))), strict=False):
+    styles = ("-.", (0, (5, 1, 1, 1, 1, 1)), "--")
+    for (name, law_runs), style in zip((other_laws or {}).items(), styles, strict=False):
         for r in law_runs:
             q, s = fs.stick_curve(r)
             ax.plot(q, s, linestyle=style, color=colours.get(r.theta_deg), lw=1.0,
@@ -251,6 +254,48 @@ def contact_map_figure(changes: list[fs.ContactChange], path: Path) -> Path:
     return save_figure(fig, path)
 
 
+def surface_section(config: FingertipConfig, bundle_runs: dict[tuple[str, float], fs.SlideResult],
+                    surface_runs: list[fs.SlideResult], half: str) -> str:
+    """The study's subsection on the surface tier: the same runs with the skin as a membrane."""
+    skin = fs.skin_config(config)
+    rows: list[list[object]] = []
+    for r in surface_runs:
+        b = bundle_runs[(r.direction, r.theta_deg)]
+        rows.append([f"{r.theta_deg:g}", r.direction, _pct(b.area_change), _pct(r.area_change),
+                     f"{b.dynamic_cof:.3f}", f"{r.dynamic_cof:.3f}", f"{b.static_cof:.3f}", f"{r.static_cof:.3f}",
+                     f"{_stick_at_half(b):.2f}", f"{_stick_at_half(r):.2f}"])
+    table = checked_table("surface tier", ["rotation [deg]", "direction", "area change, bundle", "surface",
+                                           "dynamic CoF, bundle", "surface", "static CoF, bundle", "surface",
+                                           "stick ratio at Q/(mu P) = 0.5, bundle", "surface"], rows, (3, 5, 7, 9))
+    eh = skin.youngs_modulus * skin.surface_stiffness * skin.surface_thickness
+    pairs = [(bundle_runs[(r.direction, r.theta_deg)], r) for r in surface_runs]
+    area_diff = max(100 * abs(r.area_change - b.area_change) for b, r in pairs)
+    cof_diff = max(100 * abs(r.dynamic_cof / b.dynamic_cof - 1.0) for b, r in pairs)
+
+    def span(runs: list[fs.SlideResult]) -> str:
+        over = [100 * (r.static_cof / r.dynamic_cof - 1.0) for r in runs]
+        return f"{min(over):+.1f} to {max(over):+.1f} %"
+
+    static_span = span([r for _, r in pairs])
+    bundle_span = span([b for b, _ in pairs])
+    return f"""
+### The surface tier: the skin as a membrane
+
+The same 1 N runs in the `surface` tier (`fingerpad_study.skin_config`): the cantilevers, tissue law, bulk
+compliance, roll and friction of the bundle runs above, and their free ends coupled by a membrane of seed 001's
+outer skin (its FE model, Table 2.1: stratum corneum 1 MPa, 0.1 mm; epidermis 120 kPa, the small-strain modulus
+of its Mooney-Rivlin constants, 0.6 mm), E h = {eh:.0f} N/m over {skin.surface_thickness * 1e3:g} mm, elastic
+(no source here gives its in-plane viscosity). roll_compliance and beta are the bundle tier's fit, not refitted.
+
+{table}
+The membrane carries load between neighbouring nodes, so the contact no longer slips node by node: at
+Q/(mu P) = 0.5 the stick ratio of the two runs in the figure is {half} (bundle: as above). The area changes
+differ from the bundle tier's by at most {area_diff:.1f} percentage points, the dynamic CoF by at most
+{cof_diff:.1f} %; the static CoF is {static_span} of the dynamic one here ({bundle_span} in the bundle tier), again
+from the contact changing under the roll, not from a static strength.
+"""
+
+
 def write_section(docs: Path, text: str) -> Path:
     """Replace (or append) the study's section of DOCS/fingerpad.md; the rest of the file is kept verbatim."""
     return write_generated(docs / "fingerpad.md", BEGIN, END, text)
@@ -336,13 +381,21 @@ def run(args: argparse.Namespace) -> int:
     stick_runs = [r for r in results if r.force == 1.0 and r.direction == "radial" and r.theta_deg in (0.0, 45.0)]
     other_laws = {name: [fs.slide(change(r), r.theta_deg, r.direction, r.force, args.dt) for r in stick_runs]
                   for name, change in law_variants(config).items()}
-    p_stick = stick_figure(stick_runs, figs / "fingerpad_stick_ratio.png", other_laws, config.friction_law)
+    surface_runs: list[fs.SlideResult] = []
+    if not args.no_surface:
+        skin = fs.skin_config(config)
+        surface_runs = fs.sweep(skin, angles, (1.0,), dt=args.dt, progress=say)
+    skin_stick = [r for r in surface_runs if r.direction == "radial" and r.theta_deg in (0.0, 45.0)]
+    p_stick = stick_figure(stick_runs, figs / "fingerpad_stick_ratio.png",
+                           other_laws | ({f"surface tier, skin, {config.friction_law}": skin_stick} if skin_stick
+                                         else {}), config.friction_law)
 
     def half_way(runs: list[fs.SlideResult]) -> str:
         return ", ".join(f"{_stick_at_half(r):.2f} ({r.theta_deg:g} deg)" for r in runs)
 
     half = half_way(stick_runs)
     law_half = "; ".join(f"{name} {half_way(runs)}" for name, runs in other_laws.items())
+    surface_text = surface_section(config, at_1n, surface_runs, half_way(skin_stick)) if surface_runs else ""
 
     one = {(r.direction, r.theta_deg): r for r in results if r.force == 1.0}
     rows: list[list[object]] = []
@@ -480,7 +533,7 @@ K = {config.rubber_k:g}, a CoF of about K at 1 N and so a larger roll). None of 
 ratio: no stick-ratio data are in this repository.
 
 ![stick ratio](figures/{p_stick.name})
-
+{surface_text}
 ### What this does and does not show
 
 - Area change. The roll changes the contact set (radial sliding rolls toward larger theta, a more curved

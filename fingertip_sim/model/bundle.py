@@ -281,6 +281,13 @@ class FingerpadLattice:
                       shape=s.shape, spacing=self.config.node_spacing, order=order, sorted_gap=s.gap,
                       tissue_exponent=self.config.tissue_exponent)
 
+    def grid(self) -> tuple[FloatArray, IntArray]:
+        """Every lattice cell's (x, y) [m] and integer grid index, in cell order (also the cells no orientation
+        keeps): the surface tier meshes this grid once for all orientations."""
+        h = self.config.node_spacing
+        xy = np.stack([self._xs[self._col], self._gy], axis=1)
+        return xy, np.asarray(np.rint(xy / h), dtype=np.int64)
+
     def cells(self, bundle: Bundle) -> IntArray:
         """The lattice cell of each node of a bundle of this lattice, in node order."""
         ij = bundle.lattice_index()

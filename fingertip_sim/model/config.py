@@ -138,7 +138,7 @@ class FingertipConfig:
     )
     tissue_shear: str = spec(
         "linear", unit="", description="shear column of a tissue cantilever: linear G A / l0, or densifying with "
-        "the normal law's secant (1 - c/l0)^-q (bundle tier)", choices=("linear", "densifying"),
+        "the normal law's secant (1 - c/l0)^-q", choices=("linear", "densifying"),
     )
     bulk_stiffness: float = spec(
         0.0, unit="N", description="bulk compliance in series with the pad: force at 1 mm of bulk yield (0: rigid)",
@@ -178,9 +178,9 @@ class FingertipConfig:
         low=-10.0, high=20.0,
     )
     shear_area_reduction: float = spec(
-        0.0, unit="", description="bundle tier: a node's contact area shrinks by this times its column's squared "
-        "shear strain, a (1 - beta (u / l0)^2), u its tangential displacement (shear-induced area reduction; "
-        "0: none)", low=0.0, high=1.0e3,
+        0.0, unit="", description="bundle and surface tiers: a node's contact area shrinks by this times its "
+        "column's squared shear strain, a (1 - beta (u / l0)^2), u its tangential displacement (shear-induced area "
+        "reduction; 0: none)", low=0.0, high=1.0e3,
     )
     roll_compliance: float = spec(
         0.0, unit="rad/(N m)", description="fingerpad: torsional compliance, roll per moment about the finger axis",

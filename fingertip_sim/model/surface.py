@@ -92,8 +92,9 @@ def lattice_triangles(lattice: IntArray) -> IntArray:
     base = ij.min(axis=0)
     ij = ij - base
     width = int(ij[:, 0].max()) + 2
-    index = np.full((width, int(ij[:, 1].max()) + 2), -1, dtype=np.int64)
-    if np.unique(ij[:, 0] * width + ij[:, 1]).size != ij.shape[0]:
+    height = int(ij[:, 1].max()) + 2
+    index = np.full((width, height), -1, dtype=np.int64)
+    if np.unique(ij[:, 0] * height + ij[:, 1]).size != ij.shape[0]:  # a key per (i, j): j < height
         raise ValueError("lattice: two points share a lattice index")
     index[ij[:, 0], ij[:, 1]] = np.arange(ij.shape[0])
     gi, gj = np.meshgrid(np.arange(index.shape[0] - 1), np.arange(index.shape[1] - 1), indexing="ij")

@@ -179,3 +179,13 @@ def test_lattice_triangles_tile_the_cells_counter_clockwise() -> None:
     assert degree.max() == 8
     with pytest.raises(ValueError, match="share a lattice index"):
         lattice_triangles(np.zeros((3, 2), dtype=np.int64))
+
+
+def test_lattice_triangles_of_a_grid_taller_than_wide() -> None:
+    """Points are keyed by (i, j) with j below the grid's height, not its width (a fingerpad's lattice has more
+    rows than columns: 17 x 19 at 1 mm)."""
+    ij = np.stack(np.meshgrid(np.arange(3), np.arange(5), indexing="ij"), axis=-1).reshape(-1, 2)
+    tri = lattice_triangles(ij)
+    assert tri.shape[0] == 2 * 2 * 4  # two triangles per cell of the 2 x 4 cells
+    with pytest.raises(ValueError, match="share a lattice index"):
+        lattice_triangles(np.concatenate([ij, ij[:1]]))

@@ -58,8 +58,31 @@ def test_without_the_membrane_the_tissue_columns_are_the_bundle_tiers() -> None:
     assert eb == pytest.approx(ea, rel=1e-8)
 
 
-def test_the_densifying_shear_column_stays_with_the_bundle_tier() -> None:
-    check_support(FingertipConfig(tier="surface", tissue_exponent=Q, tissue_shear="linear"))
-    with pytest.raises(ConfigError, match=r"tier = 'surface' does not implement tissue_shear = 'densifying'"):
-        check_support(FingertipConfig(tier="surface", tissue_exponent=Q, tissue_shear="densifying"))
-    check_support(FingertipConfig(tier="bundle", tissue_exponent=Q, tissue_shear="densifying"))
+def slide_record(ft: Fingertip) -> np.ndarray:
+    """Press, then slide while the press deepens: rows of force (3) and stick ratio."""
+    for k in range(1, 11):
+        ft.step(StageInput(depth=DEPTH * k / 10), 1e-3)
+    out = []
+    for k in range(1, 301):
+        st = ft.step(StageInput(depth=DEPTH * (1.0 + 2e-4 * k), x=k * 5e-6, vx=5e-3), 1e-3)
+        out.append((*st.force, st.stick_ratio))
+    return np.array(out)
+
+
+def test_the_densifying_shear_column_is_the_bundle_tiers() -> None:
+    """tissue_shear = densifying: k_t (1 - c/l0)^-q per node, rebuilt with the depth; membrane off, the bundle
+    tier's run (whose k_t densifies the same way), also where the press deepens during the slide."""
+    a, b = (slide_record(tissue(tier, surface_stiffness=0.0, tissue_shear="densifying"))
+            for tier in ("bundle", "surface"))
+    assert np.any((a[:, 3] > 0.0) & (a[:, 3] < 1.0))
+    np.testing.assert_allclose(b[:, 3], a[:, 3], rtol=0.0, atol=1e-12)  # stick ratios, node for node
+    np.testing.assert_allclose(b[:, :3], a[:, :3], rtol=1e-8, atol=1e-12)
+    linear = slide_record(tissue("surface", surface_stiffness=0.0, tissue_shear="linear"))
+    first = int(np.argmax(a[:, 3] < 1.0))
+    assert linear[first, 3] == 1.0  # the linear column is softer in shear: it still sticks there
+
+
+def test_the_reference_solver_refuses_the_densifying_column() -> None:
+    check_support(FingertipConfig(tier="surface", tissue_exponent=Q, tissue_shear="densifying"))
+    with pytest.raises(ConfigError, match=r"surface_solver = 'active_set' does not implement tissue_shear"):
+        tissue("surface", tissue_shear="densifying", surface_solver="active_set")

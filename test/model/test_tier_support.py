@@ -11,25 +11,25 @@ from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.tiers import check_support
 
 
-@pytest.mark.parametrize("tier", ["lumped", "surface", "seed"])
-def test_fingerpad_only_on_the_bundle_tier(tier: str) -> None:
+@pytest.mark.parametrize("tier", ["lumped", "seed"])
+def test_fingerpad_only_on_the_bundle_and_surface_tiers(tier: str) -> None:
     config = FingertipConfig(shape="fingerpad", tier=tier, node_spacing=1.0e-3)
-    with pytest.raises(ConfigError, match=rf"tier = '{tier}' does not implement shape = 'fingerpad'.*'bundle'"):
+    with pytest.raises(ConfigError, match=rf"tier = '{tier}' does not implement shape = 'fingerpad'.*'bundle' or "
+                                          r"'surface'"):
         Fingertip(config)
 
 
-def test_bundle_runs_the_fingerpad() -> None:
-    check_support(FingertipConfig(shape="fingerpad", tier="bundle"))
-    Fingertip(FingertipConfig(shape="fingerpad", tier="bundle", node_spacing=1.0e-3))
+@pytest.mark.parametrize("tier", ["bundle", "surface"])
+def test_bundle_and_surface_run_the_fingerpad(tier: str) -> None:
+    check_support(FingertipConfig(shape="fingerpad", tier=tier))
+    Fingertip(FingertipConfig(shape="fingerpad", tier=tier, node_spacing=1.0e-3))
 
 
 @pytest.mark.parametrize(
     ("change", "match"),
     [
-        ({"tier": "surface", "tissue_exponent": 2.0, "tissue_shear": "densifying"},
-         r"tier = 'surface' does not implement tissue_shear = 'densifying'"),
         ({"tier": "seed", "tissue_exponent": 2.0}, r"tier = 'seed' does not implement the tissue law"),
-        ({"tier": "surface", "shear_area_reduction": 0.1}, r"tier = 'surface' does not implement shear_area"),
+        ({"tier": "seed", "shear_area_reduction": 0.1}, r"tier = 'seed' does not implement shear_area"),
         ({"tier": "lumped", "friction_law": "adhesive"}, r"tier = 'lumped' does not implement friction_law"),
         ({"tier": "bundle", "bulk_stiffness": 2.0}, r"bulk_stiffness = 2.0.*shape = 'hemisphere'"),
     ],

@@ -68,10 +68,10 @@ def register(name: str) -> Callable[[SolverFactory], SolverFactory]:
 
 # What only some tiers implement: a tier not listed for a feature refuses it (``check_support``) instead of
 # running it with the parts it knows and silently ignoring the rest.
-FINGERPAD_TIERS = ("bundle",)  # theta live, the tissue law, bulk compliance and torsional roll (fingerpad_path)
-SHEAR_AREA_TIERS = ("bundle",)  # shear_area_reduction (bundle._sums)
+FINGERPAD_TIERS = ("bundle", "surface")  # theta live, tissue law, bulk compliance, torsional roll (fingerpad_path)
+SHEAR_AREA_TIERS = ("bundle", "surface")  # shear_area_reduction (bundle._sums, SurfaceSolver._shear_reduced)
 TISSUE_TIERS = ("bundle", "surface")  # tissue_exponent: the column law f = k_n c / (1 - c/l0)^q (tissue.py)
-TISSUE_SHEAR_TIERS = ("bundle",)  # tissue_shear = densifying: k_t with the law's secant (the bundle kernel)
+TISSUE_SHEAR_TIERS = ("bundle", "surface")  # tissue_shear = densifying: k_t with the law's secant
 FRICTION_LAW_TIERS = {"adhesive": ("bundle", "surface", "seed")}  # lumped has closed forms for coulomb, rubber only
 
 
@@ -90,8 +90,8 @@ def check_support(config: FingertipConfig) -> None:
         )
     if config.tissue_exponent != 0.0 and config.tissue_shear == "densifying" and tier not in TISSUE_SHEAR_TIERS:
         raise ConfigError(
-            f"tier = {tier!r} does not implement tissue_shear = 'densifying' (its system matrix keeps each "
-            f"cantilever's shear stiffness): use tissue_shear = 'linear' or tier = "
+            f"tier = {tier!r} does not implement tissue_shear = 'densifying' (each cantilever's shear stiffness "
+            f"growing with its compression): use tissue_shear = 'linear' or tier = "
             f"{' or '.join(repr(t) for t in TISSUE_SHEAR_TIERS)}"
         )
     if config.bulk_stiffness != 0.0 and config.shape != "fingerpad":

@@ -33,6 +33,13 @@ with viscous friction) opposing its velocity. The step is the minimiser of a str
 Either way the sliding force is always the disc's radius, so no node exceeds its limit even if a solve
 stops early, and being implicit in every force, the step is stable for any dt. The contact set is a
 prefix of the bundle's gap order, so node state is kept in that order and nodes enter or leave at the end.
+
+Normal forces: the linear column or the tissue law (``tissue.py``, ``tissue_exponent > 0``); with
+``tissue_shear = densifying`` each cantilever's k_t follows the law's secant, rebuilt with the depth (it is on
+A's diagonal). The fingerpad runs through ``fingerpad_path.FingerpadPath`` (live theta, roll, bulk compliance)
+with this solver as its kernel: one mesh of the whole lattice, and per orientation its gap order's node rows,
+prefix membrane and coarse levels (``_FingerpadMesh``, cached); a switch carries the node state by lattice cell.
+The apparent area with ``shear_area_reduction`` is the bundle tier's a (1 - beta (u/l0)^2), u = p - r.
 """
 
 from __future__ import annotations
@@ -48,9 +55,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit
 
-from fingertip_sim.model.bundle import Bundle
+from fingertip_sim.model.bundle import Bundle, FingerpadLattice
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.friction import P_GAMMA, P_LAW, P_VISCOUS, RUBBER, FrictionParams, friction_limits
+from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import (
     B_AREA,
     B_ENERGY,
@@ -72,6 +80,7 @@ from fingertip_sim.model.state import (
 )
 from fingertip_sim.model.surface import ContactMesh, SurfaceMesh, plane_stress_lame
 from fingertip_sim.model.tiers import classify_phase, moment_origin, register
+from fingertip_sim.model.tiers.fingerpad_path import FingerpadPath, Oriented, carried_rows
 from fingertip_sim.model.tissue import column_energy, column_forces, energy_integral
 
 IntArray = npt.NDArray[np.int64]
@@ -499,6 +508,60 @@ class CoarseLevels:
         out[:] = self._active[n]
 
 
+_ORIENTATION_SYSTEMS = 64  # fingerpad: orientations whose membrane and coarse levels stay built (LRU)
+
+
+class _FingerpadMesh:
+    """The surface tier's fingerpad: one mesh of the whole lattice (every cell, also those no orientation keeps),
+    and per orientation its packed node rows, membrane and coarse levels in that orientation's gap order.
+
+    A fingerpad's contact at any theta is a prefix of that theta's gap order, which the prefix membrane needs; the
+    cells an orientation does not keep follow its nodes with an infinite gap (they never touch). Building an
+    orientation costs ~7 ms at 0.5 mm (1100 cells: membrane 5 ms, levels 2 ms), so the last
+    ``_ORIENTATION_SYSTEMS`` stay built; ``FingerpadPath`` re-sorts only when the quantised theta changes.
+    """
+
+    def __init__(self, config: FingertipConfig, lame: tuple[float, float, float, float]) -> None:
+        lattice = FingerpadLattice(config)
+        self.xy, self.ij = lattice.grid()
+        self.size = lattice.size
+        self.mesh = SurfaceMesh(self.xy, config.surface_thickness, None, self.ij)
+        self.lame = lame
+        self.areal_mass = config.density * config.surface_thickness  # the node mass per area [kg/m^2]
+        self._cache: collections.OrderedDict[float, tuple[FloatArray, PrefixMembrane, CoarseLevels]] = (
+            collections.OrderedDict()
+        )
+
+    def orientation(self, o: Oriented) -> tuple[FloatArray, PrefixMembrane, CoarseLevels]:
+        """(packed node rows, membrane, coarse levels) of orientation ``o``, in its gap order (cached)."""
+        got = self._cache.get(o.theta)
+        if got is not None:
+            self._cache.move_to_end(o.theta)
+            return got
+        s = o.nodes
+        n = s.size
+        kept = np.zeros(self.size, dtype=np.bool_)
+        kept[s.cells] = True
+        order = np.concatenate([s.cells, np.flatnonzero(~kept)]).astype(np.int64)
+        nodes = np.empty((N_L0 + 1, self.size))
+        nodes[N_X] = self.xy[order, 0]
+        nodes[N_Y] = self.xy[order, 1]
+        nodes[N_AREA] = s.tile
+        nodes[N_MASS] = self.areal_mass * s.tile
+        # the cells this orientation does not keep never touch: an infinite gap, inert finite constants
+        for row, values, rest in ((N_GAP, s.gap, math.inf), (N_KN, s.k_normal, 0.0), (N_KT, s.k_tangential, 1.0),
+                                  (N_L0, s.length, 1.0)):
+            nodes[row, :n] = values
+            nodes[row, n:] = rest
+        membrane = PrefixMembrane(self.mesh, order, self.lame)
+        levels = CoarseLevels(self.ij[order], membrane.ptr, membrane.idx)
+        got = (np.ascontiguousarray(nodes), membrane, levels)
+        self._cache[o.theta] = got
+        while len(self._cache) > _ORIENTATION_SYSTEMS:
+            self._cache.popitem(last=False)
+        return got
+
+
 @register("surface")
 class SurfaceSolver:
     """Implicit (backward Euler) surface model with a per-node friction complementarity solve."""
@@ -516,10 +579,16 @@ class SurfaceSolver:
         self.tolerance = config.surface_tolerance
         self.max_sweeps = config.surface_max_sweeps
         # Fast path: node data, state and outputs in the bundle's gap order, for every cantilever, so a contact
-        # set is a prefix and a step allocates nothing per node.
+        # set is a prefix and a step allocates nothing per node. The fingerpad: in its current orientation's gap
+        # order, for every cell of its lattice (``_FingerpadMesh``; installed by ``start``).
+        if bundle.shape.name == "fingerpad" and self.reference:
+            raise ConfigError("surface_solver = 'active_set' does not implement shape = 'fingerpad' (its "
+                              "orientations): use surface_solver = 'gauss_seidel'")
+        pad_mesh = _FingerpadMesh(config, self.surface.lame) if bundle.shape.name == "fingerpad" else None
         b = bundle
         o = b.order
-        size = b.size
+        size = pad_mesh.size if pad_mesh is not None else b.size
+        self._size = size
         self._nodes = np.ascontiguousarray(
             np.stack([b.x[o], b.y[o], b.gap[o], b.area[o], b.k_normal[o], b.k_tangential[o], self.surface.node_mass[o],
                       b.length[o]])
@@ -550,12 +619,12 @@ class SurfaceSolver:
         # cantilevers) that would otherwise land in one step of a real-time loop.
         self._membrane: PrefixMembrane | None = None
         self._levels: CoarseLevels | None = None
-        if not self.reference:
+        if not self.reference and pad_mesh is None:
             self._membrane = PrefixMembrane(self.surface.mesh, bundle.order, lame)
             self._levels = CoarseLevels(bundle.lattice_index()[o], self._membrane.ptr, self._membrane.idx)
         if self._membrane is not None:
             check_width(self._membrane)
-        self._coarse = not self.rubber and self._levels is not None
+        self._coarse = not self.rubber and (self._levels is not None or pad_mesh is not None)
         self._coarse_buffers()
         # The system of the current contact set and dt (``_build_system``): A, K, C off-diagonal blocks in
         # fixed-width rows of the first n nodes, their diagonal blocks, and A's (+ dt c I) eigen-decomposition.
@@ -565,6 +634,19 @@ class SurfaceSolver:
         self._dg = np.zeros((3, size, 4))
         self._eig = np.zeros((size, 6))  # per node: e, d1, d2 of A's block (+ dt c I), 1 / d1, isotropic
         self._kargs: tuple[Any, ...] = ()  # the kernel's arguments after the batch (``_advance``)
+        self._shrink = config.shear_area_reduction
+        # tissue_shear = densifying: each cantilever's k_t follows the normal law's secant, k_t0 (1 - c/l0)^-q, as in
+        # the bundle tier; k_t is on A's diagonal, so a new depth rebuilds the system (``_densify``)
+        self._densify = config.tissue_shear == "densifying" and config.tissue_exponent > 0.0
+        if self._densify and self.reference:
+            raise ConfigError("surface_solver = 'active_set' does not implement tissue_shear = 'densifying' (its "
+                              "factorisations are per contact set): use surface_solver = 'gauss_seidel'")
+        self._kt0 = self._nodes[N_KT].copy()
+        self._kt_depth = math.nan  # the depth the k_t row was densified for
+        self._pad: FingerpadPath | None = None
+        if pad_mesh is not None:
+            self._pad_mesh = pad_mesh
+            self._pad = FingerpadPath(config, bundle, self)
         self.reset()
 
     def _coarse_buffers(self) -> None:
@@ -574,13 +656,13 @@ class SurfaceSolver:
         lv = self._levels
         blocks = lv.blocks if lv else 0
         total = lv.total if lv else 0
-        self._cmap = np.zeros((2, self.surface.bundle.size, _WIDTH), dtype=np.int64)
+        self._cmap = np.zeros((2, self._size, _WIDTH), dtype=np.int64)
         self._nact = np.zeros((lv.levels if lv else 0) + 1, dtype=np.int64)
         self._hv = np.zeros((blocks, 4))
         self._hd = np.zeros((2 * total, 4))
         self._hr = np.zeros((total, 2))
         self._hx = np.zeros((total, 2))
-        self._cfree = np.zeros(self.surface.bundle.size, dtype=np.bool_)
+        self._cfree = np.zeros(self._size, dtype=np.bool_)
 
     @property
     def iterations(self) -> int:
@@ -601,7 +683,94 @@ class SurfaceSolver:
         """Steps whose Gauss-Seidel stopped at surface_max_sweeps, not at the tolerance."""
         return int(self._ctl[C_CAPPED])
 
+    @property
+    def bundle(self) -> Bundle:
+        """The cantilevers the kernel steps: for the fingerpad, those of its current orientation."""
+        return self.surface.bundle if self._pad is None else self._pad.bundle()
+
+    @property
+    def orientation_rebuilds(self) -> int | None:
+        """Fingerpad: the orientations built so far (``FingerpadPath``); None for the other shapes."""
+        return None if self._pad is None else self._pad.rebuilds
+
+    def max_stage_depth(self) -> float:
+        """Deepest admissible stage depth [m]: the shape's, or the fingerpad path's (bulk yield included)."""
+        return self.surface.bundle.shape.max_depth if self._pad is None else self._pad.max_stage_depth()
+
+    # The fingerpad's OrientedKernel (fingerpad_path): one mesh of the whole lattice, a membrane, coarse levels
+    # and packed node rows per orientation (cached), the state carried by lattice cell.
+    def start(self, first: Oriented) -> None:
+        self._install(first)
+
+    def _install(self, o: Oriented) -> None:
+        nodes, membrane, levels = self._pad_mesh.orientation(o)
+        self._nodes = nodes.copy()  # the cached rows stay as built: k_t may be densified here
+        self._kt0 = nodes[N_KT].copy()
+        self._kt_depth = math.nan
+        self._membrane = membrane
+        self._levels = levels
+        check_width(membrane)
+        self._coarse_buffers()
+        self._sys_key = None
+        self._views = None
+        # the next step recomputes K (p - r), the normal forces and the limits: other nodes, other rows
+        self._ctl[C_THETA] = math.nan
+        self._ctl[C_DEPTH] = math.nan
+
+    def switch(self, new: Oriented, old: Oriented, touching: int, sx: float, sy: float) -> None:
+        n_old = int(self._ctl[C_NSTATE])
+        st = self._state
+        kept, rows = carried_rows(new, old, n_old, touching)
+        carried = st[:, :n_old][:, kept].copy()
+        stuck = self._stuck[:n_old][kept].copy()
+        self._install(new)
+        fresh = np.ones(touching, dtype=np.bool_)
+        fresh[rows] = False
+        at = np.flatnonzero(fresh)
+        st[:, at] = 0.0  # at rest, unstrained, no friction, no spring to an anchor
+        for r in (S_P, S_ANCHOR, S_RPREV, S_ROOT):
+            st[r, at, 0] = self._nodes[N_X, at] + sx
+            st[r, at, 1] = self._nodes[N_Y, at] + sy
+        self._stuck[at] = True
+        st[:, rows] = carried
+        self._stuck[rows] = stuck
+        self._ctl[C_NSTATE] = float(touching)
+
+    def kernel_step(self, stage: StageInput, dt: float) -> ContactState:
+        """One step at the pad depth ``stage.depth`` of the current orientation (its theta is in the gaps: the base
+        is not turned in the plane)."""
+        n = int(np.searchsorted(self._nodes[N_GAP], stage.depth))  # contact is gap < depth
+        if n == 0:
+            self._ctl[C_NSTATE] = 0.0
+            return no_contact_state()
+        self._densify_shear(n, stage.depth)
+        state = self._step_fast(StageInput(stage.depth, stage.x, stage.y, stage.vx, stage.vy, 0.0), dt, n)
+        return self._shear_reduced(state, self._nodes[N_L0, :n])
+
+    def _densify_shear(self, n: int, depth: float) -> None:
+        """tissue_shear = densifying: the first n nodes' k_t at this depth, and a new system if it changed."""
+        if not self._densify or depth == self._kt_depth:
+            return
+        nodes = self._nodes
+        c = depth - nodes[N_GAP, :n]
+        nodes[N_KT, :n] = self._kt0[:n] * (1.0 - c / nodes[N_L0, :n]) ** -self._ctl[C_Q]
+        self._kt_depth = depth
+        self._sys_key = None  # A's diagonal blocks hold dt^2 k_t
+        self._ctl[C_THETA] = math.nan  # K (p - r) holds k_t (p - r): recomputed, not carried
+
+    def _shear_reduced(self, state: ContactState, l0: FloatArray) -> ContactState:
+        """``state`` with the apparent contact area sum a max(0, 1 - beta (|u| / l0)^2) (``shear_area_reduction``,
+        as the bundle tier's; the forces and the stick ratio keep the nodes' own areas)."""
+        if self._shrink == 0.0 or state.nodes is None:
+            return state
+        u = state.nodes.displacement
+        ratio = (u[:, 0] ** 2 + u[:, 1] ** 2) / (l0 * l0)
+        state.contact_area = float(np.dot(state.nodes.area, np.maximum(0.0, 1.0 - self._shrink * ratio)))
+        return state
+
     def reset(self) -> None:
+        if self._pad is not None:
+            self._pad.reset()
         self.p = np.zeros((0, 2))  # free ends in the plate plane
         self.v = np.zeros((0, 2))
         self.stuck = np.zeros(0, dtype=bool)
@@ -647,6 +816,11 @@ class SurfaceSolver:
     def step(self, stage: StageInput, dt: float) -> ContactState:
         if type(dt) is not float or not 0.0 < dt < math.inf:
             dt = check_dt(dt)
+        if self._pad is not None:
+            for name in ("depth", "x", "y", "vx", "vy", "theta"):
+                if not math.isfinite(getattr(stage, name)):
+                    raise ValueError(f"stage.{name} = {getattr(stage, name)!r} is not finite")
+            return self._pad.step(stage, dt)
         s = self.surface
         depth = stage.depth
         try:
@@ -660,8 +834,9 @@ class SurfaceSolver:
             self.reset()
             return no_contact_state()
         if self.reference:
-            return self._step_reference(stage, dt, n)
-        return self._step_fast(stage, dt, n)
+            return self._shear_reduced(self._step_reference(stage, dt, n), s.bundle.length[s.bundle.order[:n]])
+        self._densify_shear(n, depth)
+        return self._shear_reduced(self._step_fast(stage, dt, n), self._nodes[N_L0, :n])
 
     def run(self, stages: FloatArray, dt: float) -> BatchOutputs:
         """K steps (rows of depth, x, y, vx, vy, theta) in one kernel call per contact set: the same results as
@@ -671,7 +846,9 @@ class SurfaceSolver:
         count = arr.shape[0]
         out = np.empty((count, len(BATCH_COLUMNS)))
         bundle = self.surface.bundle
-        if self.reference:
+        # the reference; the fingerpad (theta, roll and bulk compliance between steps); the shear-reduced area; k_t
+        # densifying with the depth
+        if self.reference or self._pad is not None or self._shrink != 0.0 or self._densify:
             for k, r in enumerate(arr.tolist()):
                 pack_state(self.step(StageInput(*r), dt), out[k])
             return BatchOutputs.from_columns(out)
