@@ -14,10 +14,13 @@ run on an earlier commit: ``PYTHONPATH=<worktree of that commit> python bench/fi
 the committed table's is ``bench/fingerpad_step_9acdd9d.json``).
 
 A second table trades speed for accuracy: the same runs at other node spacings (``--spacings``), their mean
-step and their sliding predictions against a finer reference (``--reference-spacing``).
+step and their sliding predictions against a finer reference (``--reference-spacing``). A third times the same
+runs in the ``surface`` tier with seed 001's skin as its membrane (``fingerpad_study.skin_config``) at
+``--surface-spacings``.
 
     python bench/fingerpad_step.py [--repeats 3] [--out bench/FINGERPAD_STEP.md] [--json out.json]
         [--before-json before.json --before-label <commit>] [--spacings 0.5e-3,0.35e-3,0.25e-3]
+        [--surface-spacings 0.5e-3,0.25e-3]
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from fingertip_sim import calibration
-from fingertip_sim.fingerpad_study import slide, slide_scene
+from fingertip_sim.fingerpad_study import skin_config, slide, slide_scene
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.params import replace_validated
@@ -118,6 +121,51 @@ def trade(spacings: list[float], reference: float, repeats: int) -> list[dict[st
     return out
 
 
+def surface(spacings: list[float], repeats: int) -> list[dict[str, Any]]:
+    """The four runs in the surface tier (the skin membrane) at each spacing: the step statistics (median over
+    ``repeats``), the orientation rebuilds and the steps that rebuilt (the steps whose theta_eff is new)."""
+    out = []
+    for h in spacings:
+        cfg = skin_config(replace_validated(config(), node_spacing=h))
+        timed_run(cfg, 30.0, "ulnar")  # this tier's kernels from the cache or compiled, outside the timing
+        for theta, direction in RUNS:
+            runs = [timed_run(cfg, theta, direction) for _ in range(repeats)]
+            stats = [summary(r["times_us"]) for r in runs]
+            row: dict[str, Any] = {k: statistics.median(s[k] for s in stats) for k in stats[0]}
+            row.update(spacing=h, theta_deg=theta, direction=direction, rebuilds=runs[0]["rebuilds"],
+                       contact_nodes=runs[0]["contact_nodes"])
+            out.append(row)
+    return out
+
+
+def surface_lines(rows: list[dict[str, Any]]) -> list[str]:
+    cfg = skin_config(config())
+    eh = cfg.youngs_modulus * cfg.surface_stiffness * cfg.surface_thickness
+    lines_ = [
+        "",
+        "## The surface tier (skin membrane)",
+        "",
+        f"The same four runs in the `surface` tier with seed 001's skin as the membrane (`fingerpad_study.skin_config`:"
+        f" E h = {eh:.0f} N/m over {cfg.surface_thickness * 1e3:g} mm), the rest of `config/human_index.yaml` as "
+        "above. A step whose theta_eff reaches an orientation not built yet builds its membrane and coarse levels "
+        "and rebuilds the system (the `rebuilds` column, one step each): those are the steps over 1 ms; every "
+        "other step rebuilds only the system's diagonal when the depth moves (the densifying shear column).",
+        "",
+        "| node spacing | rotation | direction | contact nodes | rebuilds | mean step | median | p99 | max | > 1 ms |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines_.append(f"| {r['spacing'] * 1e3:g} mm | {r['theta_deg']:g} deg | {r['direction']} | "
+                      f"{r['contact_nodes']} | {r['rebuilds']} | {r['mean']:.0f} us | {r['median']:.0f} us | "
+                      f"{r['p99']:.0f} us | {r['max']:.0f} us | {r['over_budget']:.0f} |")
+    for h in sorted({r["spacing"] for r in rows}, reverse=True):
+        mean = statistics.mean(r["mean"] for r in rows if r["spacing"] == h)
+        lines_.append("")
+        lines_.append(f"At {h * 1e3:g} mm: {mean:.0f} us per step on average over the four runs (real-time factor "
+                      f"{1e3 / mean:.2f} at 1 kHz).")
+    return lines_
+
+
 def trade_lines(rows: list[dict[str, Any]], reference: float) -> list[str]:
     runs = ", ".join(f"{t:g} deg {d}" for t, d in RUNS)
     lines_ = [
@@ -192,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--before-label", default="before")
     ap.add_argument("--spacings", default="0.5e-3,0.35e-3,0.25e-3", help="node spacings of the trade table [m]")
     ap.add_argument("--reference-spacing", type=float, default=0.18e-3)
+    ap.add_argument("--surface-spacings", default="0.5e-3,0.25e-3", help="node spacings of the surface-tier table")
     args = ap.parse_args(argv)
     rows = measure(args.repeats)
     if args.json:
@@ -202,6 +251,9 @@ def main(argv: list[str] | None = None) -> int:
     if spacings:
         table = trade(spacings, args.reference_spacing, args.repeats)
         text += "\n" + "\n".join(trade_lines(table, args.reference_spacing))
+    surface_spacings = [float(v) for v in args.surface_spacings.split(",") if v.strip()]
+    if surface_spacings:
+        text += "\n" + "\n".join(surface_lines(surface(surface_spacings, args.repeats)))
     text += "\n"
     sys.stdout.write(text)
     if args.out:

@@ -317,6 +317,30 @@ class System:
     a_ref: float  # mean diagonal entry: the unit of the proximal weights
 
 
+class MeshPattern:
+    """A mesh's 2x2-block pattern and element matrices in its own node numbering: what ``PrefixMembrane`` relabels
+    for a node order (the fingerpad needs one order per orientation of one mesh)."""
+
+    def __init__(self, mesh: SurfaceMesh, lame: tuple[float, float, float, float]) -> None:
+        n = mesh.points.shape[0]
+        el = mesh.elements
+        k = el.shape[1]
+        a = np.repeat(el, k, axis=1).ravel()
+        b = np.tile(el, (1, k)).ravel()
+        diag = np.arange(n, dtype=np.int64) * (n + 1)
+        keys = np.unique(np.concatenate([a * n + b, diag]))  # every node pair sharing an element, every diagonal
+        self.rows = keys // n
+        self.cols = keys % n
+        self.entry = np.searchsorted(keys, a * n + b).reshape(el.shape[0], k, k)  # each element entry's block
+        self.transpose = np.searchsorted(keys, self.cols * n + self.rows)
+        self.diagonal = np.searchsorted(keys, diag)  # each node's diagonal block
+        self.elements = el
+        jl, jm = mesh.element_matrices
+        lam_e, mu_e, lam_v, mu_v = lame
+        self.k_local = lam_e * jl + mu_e * jm
+        self.c_local = lam_v * jl + mu_v * jm
+
+
 class PrefixMembrane:
     """The membrane's K_e and C_e for every prefix contact set, in one block pattern, assembled incrementally.
 
@@ -328,39 +352,41 @@ class PrefixMembrane:
     elements' blocks; shrinking it re-adds from zero, so the sums are always taken in the same order.
     """
 
-    def __init__(self, mesh: SurfaceMesh, order: IntArray, lame: tuple[float, float, float, float]) -> None:
+    def __init__(self, mesh: SurfaceMesh, order: IntArray, lame: tuple[float, float, float, float],
+                 pattern: MeshPattern | None = None) -> None:
+        """``pattern``: the mesh's ``MeshPattern`` (for these ``lame``), when many orders of one mesh are needed."""
+        p = pattern if pattern is not None else MeshPattern(mesh, lame)
         n_all = order.size
         loc = np.empty(n_all, dtype=np.int64)
         loc[order] = np.arange(n_all)
-        el = loc[mesh.elements]
+        el = loc[p.elements]
         top = el.max(axis=1)
         perm = np.argsort(top, kind="stable")
         el = np.ascontiguousarray(el[perm])
         self.top = np.ascontiguousarray(top[perm])
-        jl, jm = mesh.element_matrices
-        lam_e, mu_e, lam_v, mu_v = lame
-        self.k_local = np.ascontiguousarray(lam_e * jl[perm] + mu_e * jm[perm])
-        self.c_local = np.ascontiguousarray(lam_v * jl[perm] + mu_v * jm[perm])
-        k = el.shape[1]
-        a = np.repeat(el, k, axis=1).ravel()
-        b = np.tile(el, (1, k)).ravel()
-        diag = np.arange(n_all, dtype=np.int64) * (n_all + 1)
-        keys = np.unique(np.concatenate([a * n_all + b, diag]))
-        rows = keys // n_all
+        # the element matrices stay in the mesh's order (shared by every order of it): element e is p's perm[e]
+        self.element_of = np.ascontiguousarray(perm)
+        self.k_local = p.k_local
+        self.c_local = p.c_local
+        # the pattern's blocks relabelled and sorted by (row, column) in this order
+        rows = loc[p.rows]
+        cols = loc[p.cols]
+        by_key = np.argsort(rows * n_all + cols)
+        rank = np.empty(by_key.size, dtype=np.int64)
+        rank[by_key] = np.arange(by_key.size)
+        rows = rows[by_key]
+        cols = cols[by_key]
         self.ptr = np.zeros(n_all + 1, dtype=np.int32)
         np.cumsum(np.bincount(rows, minlength=n_all), out=self.ptr[1:])
-        self.idx = np.ascontiguousarray(keys % n_all, dtype=np.int32)
+        self.idx = np.ascontiguousarray(cols, dtype=np.int32)
         # each off-diagonal block's transpose (c, r) as a slot of row c without its diagonal: the same in every
         # contact set holding both (the columns of a row are sorted, and those below r < n are all kept)
-        cols = keys % n_all
-        self.tslot = np.ascontiguousarray(
-            np.searchsorted(keys, cols * n_all + rows) - self.ptr[cols] - (cols < rows), dtype=np.int32
-        )
-        self.pos = np.ascontiguousarray(np.searchsorted(keys, a * n_all + b).reshape(el.shape[0], k, k))
-        self.dpos = np.ascontiguousarray(np.searchsorted(keys, diag))
+        self.tslot = np.ascontiguousarray(rank[p.transpose[by_key]] - self.ptr[cols] - (cols < rows), dtype=np.int32)
+        self.pos = np.ascontiguousarray(rank[p.entry[perm]])
+        self.dpos = np.ascontiguousarray(rank[p.diagonal[order]])
         self.elements = el
-        self.kb = np.zeros((keys.size, 4))  # K_e blocks (xx, xy, yx, yy) of the assembled elements
-        self.cb = np.zeros((keys.size, 4))
+        self.kb = np.zeros((by_key.size, 4))  # K_e blocks (xx, xy, yx, yy) of the assembled elements
+        self.cb = np.zeros((by_key.size, 4))
         self.count = 0  # elements assembled
         self._unchanged = np.zeros(0, dtype=np.int64)
 
@@ -377,7 +403,8 @@ class PrefixMembrane:
             self.cb[:] = 0.0
             self.count = 0
         if e > self.count:
-            _add_elements(self.count, e, self.elements, self.k_local, self.c_local, self.pos, self.kb, self.cb)
+            _add_elements(self.count, e, self.elements, self.element_of, self.k_local, self.c_local, self.pos, self.kb,
+                          self.cb)
             self.count = e
         return changed
 
@@ -396,6 +423,7 @@ def _add_elements(
     e0: int,
     e1: int,
     elements: npt.NDArray[np.int64],
+    element_of: npt.NDArray[np.int64],
     k_local: FloatArray,
     c_local: FloatArray,
     pos: npt.NDArray[np.int64],
@@ -404,13 +432,14 @@ def _add_elements(
 ) -> None:
     k = elements.shape[1]
     for e in range(e0, e1):
+        m = element_of[e]
         for a in range(k):
             for b in range(k):
                 blk = pos[e, a, b]
                 for q in range(2):
                     for r in range(2):
-                        kb[blk, 2 * q + r] += k_local[e, 2 * a + q, 2 * b + r]
-                        cb[blk, 2 * q + r] += c_local[e, 2 * a + q, 2 * b + r]
+                        kb[blk, 2 * q + r] += k_local[m, 2 * a + q, 2 * b + r]
+                        cb[blk, 2 * q + r] += c_local[m, 2 * a + q, 2 * b + r]
 
 
 class CoarseLevels:
@@ -527,6 +556,7 @@ class _FingerpadMesh:
         self.size = lattice.size
         self.mesh = SurfaceMesh(self.xy, config.surface_thickness, None, self.ij)
         self.lame = lame
+        self.pattern = MeshPattern(self.mesh, lame)
         self.areal_mass = config.density * config.surface_thickness  # the node mass per area [kg/m^2]
         self._cache: collections.OrderedDict[float, tuple[FloatArray, PrefixMembrane, CoarseLevels]] = (
             collections.OrderedDict()
@@ -553,7 +583,7 @@ class _FingerpadMesh:
                                   (N_L0, s.length, 1.0)):
             nodes[row, :n] = values
             nodes[row, n:] = rest
-        membrane = PrefixMembrane(self.mesh, order, self.lame)
+        membrane = PrefixMembrane(self.mesh, order, self.lame, self.pattern)
         levels = CoarseLevels(self.ij[order], membrane.ptr, membrane.idx)
         got = (np.ascontiguousarray(nodes), membrane, levels)
         self._cache[o.theta] = got
