@@ -148,8 +148,9 @@ def surface_lines(rows: list[dict[str, Any]]) -> list[str]:
         f"The same four runs in the `surface` tier with seed 001's skin as the membrane (`fingerpad_study.skin_config`:"
         f" E h = {eh:.0f} N/m over {cfg.surface_thickness * 1e3:g} mm), the rest of `config/human_index.yaml` as "
         "above. A step whose theta_eff reaches an orientation not built yet builds its membrane and coarse levels "
-        "and rebuilds the system (the `rebuilds` column, one step each): those are the steps over 1 ms; every "
-        "other step rebuilds only the system's diagonal when the depth moves (the densifying shear column).",
+        "and rebuilds the system (the `rebuilds` column, one step each): those are the largest steps. Every step "
+        "also rebuilds the system's diagonal blocks when the depth moves (the densifying shear column's k_t is on "
+        "it), which is most of the median step's cost beside the Gauss-Seidel solve.",
         "",
         "| node spacing | rotation | direction | contact nodes | rebuilds | mean step | median | p99 | max | > 1 ms |",
         "|---|---|---|---|---|---|---|---|---|---|",

@@ -750,8 +750,10 @@ MODEL_NOTES = """
   change) and 1 % (CoF) of a 0.18 mm reference (the same bench's trade table). The `surface`
   tier runs the same fingerpad path (`tiers/fingerpad_path.py`: orientations, roll, bulk compliance; the
   tissue law and its densifying shear column in its kernel) with a membrane coupling the contact's free ends
-  (each orientation its own membrane and coarse levels, ~7 ms at 0.5 mm, cached; membrane off and massless it
-  repeats the bundle tier's runs, test_surface_fingerpad.py); the sliding section compares the two. The
+  (each orientation its own membrane and coarse levels, cached; membrane off and massless it repeats the
+  bundle tier's runs, test_surface_fingerpad.py); the sliding section compares the two. Its cost through seed
+  001's slide (bench/FINGERPAD_STEP.md): 0.48 ms per step on average at 0.5 mm, 1.8 ms at 0.25 mm (not real
+  time at the node's 1 kHz there), a step that builds a new orientation up to ~6 / ~26 ms. The
   `lumped` and `seed` tiers do not implement the fingerpad (nor the tissue law) and refuse `shape = fingerpad`
   with a ConfigError naming the `bundle` and `surface` tiers (`tiers.check_support`). The normal-loading results
   above come from the calibration's forward model (`calibration.NormalResponse`: bundle geometry +

@@ -546,8 +546,9 @@ class _FingerpadMesh:
 
     A fingerpad's contact at any theta is a prefix of that theta's gap order, which the prefix membrane needs; the
     cells an orientation does not keep follow its nodes with an infinite gap (they never touch). Building an
-    orientation costs ~7 ms at 0.5 mm (1100 cells: membrane 5 ms, levels 2 ms), so the last
-    ``_ORIENTATION_SYSTEMS`` stay built; ``FingerpadPath`` re-sorts only when the quantised theta changes.
+    orientation costs a few ms (at 0.5 mm, 1245 cells: the membrane relabelled from the mesh's ``MeshPattern`` ~2 ms,
+    the coarse levels ~2 ms), so the last ``_ORIENTATION_SYSTEMS`` stay built; ``FingerpadPath`` re-sorts only when
+    the quantised theta changes.
     """
 
     def __init__(self, config: FingertipConfig, lame: tuple[float, float, float, float]) -> None:
