@@ -255,18 +255,36 @@ def contact_map_figure(changes: list[fs.ContactChange], path: Path) -> Path:
 
 
 def surface_section(config: FingertipConfig, bundle_runs: dict[tuple[str, float], fs.SlideResult],
-                    surface_runs: list[fs.SlideResult], half: str) -> str:
-    """The study's subsection on the surface tier: the same runs with the skin as a membrane."""
+                    surface_runs: list[fs.SlideResult], half: str,
+                    refit: tuple[fs.SlidingFit, list[fs.SlideResult]] | None = None) -> str:
+    """The study's subsection on the surface tier: the same runs with the skin as a membrane, and (``refit``) with
+    its own roll compliance and beta fitted to the measured points as the bundle tier's were."""
     skin = fs.skin_config(config)
+    own = {(r.direction, r.theta_deg): r for r in refit[1]} if refit is not None else {}
     rows: list[list[object]] = []
     for r in surface_runs:
         b = bundle_runs[(r.direction, r.theta_deg)]
-        rows.append([f"{r.theta_deg:g}", r.direction, _pct(b.area_change), _pct(r.area_change),
-                     f"{b.dynamic_cof:.3f}", f"{r.dynamic_cof:.3f}", f"{b.static_cof:.3f}", f"{r.static_cof:.3f}",
-                     f"{_stick_at_half(b):.2f}", f"{_stick_at_half(r):.2f}"])
-    table = checked_table("surface tier", ["rotation [deg]", "direction", "area change, bundle", "surface",
-                                           "dynamic CoF, bundle", "surface", "static CoF, bundle", "surface",
-                                           "stick ratio at Q/(mu P) = 0.5, bundle", "surface"], rows, (3, 5, 7, 9))
+        cells: list[object] = [f"{r.theta_deg:g}", "**predicted**" if r.theta_deg in HELD_OUT else "fitted",
+                               r.direction, _pct(b.area_change), _pct(r.area_change)]
+        if refit is not None:
+            cells.append(_pct(own[(r.direction, r.theta_deg)].area_change))
+        cells += [f"{b.dynamic_cof:.3f}", f"{r.dynamic_cof:.3f}", f"{b.static_cof:.3f}", f"{r.static_cof:.3f}",
+                  f"{_stick_at_half(b):.2f}", f"{_stick_at_half(r):.2f}"]
+        rows.append(cells)
+    headers = ["rotation [deg]", "status", "direction", "area change, bundle", "surface", "dynamic CoF, bundle",
+               "surface", "static CoF, bundle", "surface", "stick ratio at Q/(mu P) = 0.5, bundle", "surface"]
+    if refit is not None:
+        headers.insert(5, "surface, own fit")
+    table = checked_table("surface tier", headers, rows, (4, 6, 8, 10))
+    refit_text = ""
+    if refit is not None:
+        f = refit[0]
+        held = "; ".join(f"{d} {deg:g} deg {_pct(r.area_change)}" for (d, deg), r in sorted(own.items())
+                         if deg in HELD_OUT)
+        refit_text = (f"\n\"Own fit\": roll_compliance and beta refitted in this tier to the same four measured points "
+                      f"(bounded Nelder-Mead from the bundle tier's values, {f.evaluations} evaluations): "
+                      f"{f.roll_compliance:.4g} rad/(N m) and {f.shear_area_reduction:.4g}, sum of squared errors "
+                      f"{f.error:.3g}; its predictions: {held}.\n")
     eh = skin.youngs_modulus * skin.surface_stiffness * skin.surface_thickness
     pairs = [(bundle_runs[(r.direction, r.theta_deg)], r) for r in surface_runs]
     area_diff = max(100 * abs(r.area_change - b.area_change) for b, r in pairs)
@@ -285,9 +303,10 @@ The same 1 N runs in the `surface` tier (`fingerpad_study.skin_config`): the can
 compliance, roll and friction of the bundle runs above, and their free ends coupled by a membrane of seed 001's
 outer skin (its FE model, Table 2.1: stratum corneum 1 MPa, 0.1 mm; epidermis 120 kPa, the small-strain modulus
 of its Mooney-Rivlin constants, 0.6 mm), E h = {eh:.0f} N/m over {skin.surface_thickness * 1e3:g} mm, elastic
-(no source here gives its in-plane viscosity). roll_compliance and beta are the bundle tier's fit, not refitted.
+(no source here gives its in-plane viscosity). roll_compliance and beta are the bundle tier's fit, except in the
+"own fit" column.
 
-{table}
+{table}{refit_text}
 The membrane carries load between neighbouring nodes, so the contact no longer slips node by node: at
 Q/(mu P) = 0.5 the stick ratio of the two runs in the figure is {half} (bundle: as above). The area changes
 differ from the bundle tier's by at most {area_diff:.1f} percentage points, the dynamic CoF by at most
@@ -382,9 +401,18 @@ def run(args: argparse.Namespace) -> int:
     other_laws = {name: [fs.slide(change(r), r.theta_deg, r.direction, r.force, args.dt) for r in stick_runs]
                   for name, change in law_variants(config).items()}
     surface_runs: list[fs.SlideResult] = []
+    refit: tuple[fs.SlidingFit, list[fs.SlideResult]] | None = None
     if not args.no_surface:
         skin = fs.skin_config(config)
         surface_runs = fs.sweep(skin, angles, (1.0,), dt=args.dt, progress=say)
+        if fit is not None and args.shear_area_reduction is None:  # the surface tier's own fit, as the bundle's
+            say("surface tier: roll_compliance and beta refitted to the same four points")
+            s_fit = fs.fit_sliding(skin, used, roll_bounds=(lo, hi), beta_bounds=(b_lo, b_hi), start=(roll, beta),
+                                   progress=lambda c, b, e: say(f"  surface: roll_compliance = {c:.4g}, beta = "
+                                                                f"{b:.4g}: sq. error {e:.4g}"))
+            refit = (s_fit, fs.sweep(replace_validated(skin, roll_compliance=s_fit.roll_compliance,
+                                                       shear_area_reduction=s_fit.shear_area_reduction),
+                                     angles, (1.0,), dt=args.dt))
     skin_stick = [r for r in surface_runs if r.direction == "radial" and r.theta_deg in (0.0, 45.0)]
     p_stick = stick_figure(stick_runs, figs / "fingerpad_stick_ratio.png",
                            other_laws | ({f"surface tier, skin, {config.friction_law}": skin_stick} if skin_stick
@@ -395,7 +423,7 @@ def run(args: argparse.Namespace) -> int:
 
     half = half_way(stick_runs)
     law_half = "; ".join(f"{name} {half_way(runs)}" for name, runs in other_laws.items())
-    surface_text = surface_section(config, at_1n, surface_runs, half_way(skin_stick)) if surface_runs else ""
+    surface_text = surface_section(config, at_1n, surface_runs, half_way(skin_stick), refit) if surface_runs else ""
 
     one = {(r.direction, r.theta_deg): r for r in results if r.force == 1.0}
     rows: list[list[object]] = []

@@ -667,7 +667,7 @@ class SurfaceSolver:
         self._kargs: tuple[Any, ...] = ()  # the kernel's arguments after the batch (``_advance``)
         self._shrink = config.shear_area_reduction
         # tissue_shear = densifying: each cantilever's k_t follows the normal law's secant, k_t0 (1 - c/l0)^-q, as in
-        # the bundle tier; k_t is on A's diagonal, so a new depth rebuilds the system (``_densify``)
+        # the bundle tier; k_t is on A's diagonal, so a new depth rebuilds the system (``_densify_shear``)
         self._densify = config.tissue_shear == "densifying" and config.tissue_exponent > 0.0
         if self._densify and self.reference:
             raise ConfigError("surface_solver = 'active_set' does not implement tissue_shear = 'densifying' (its "
