@@ -88,10 +88,18 @@ class Driver:
         assert msgs, "no wrench received"
         return np.array([(m.wrench.force.x, m.wrench.force.y, m.wrench.force.z) for m in msgs])
 
-    def diagnostics(self, since: float) -> dict[str, str]:
-        msgs = self.diag.wait_for(lambda ms: bool(ms), timeout=5.0, since=since)
-        status = next(s for s in msgs[-1].status if s.name.startswith(NS))
-        return {kv.key: kv.value for kv in status.values}
+    def diagnostics(self, since: float, until: Callable[[dict[str, str]], bool] | None = None) -> dict[str, str]:
+        """The node's latest /diagnostics values received after ``since`` (monotonic), waiting (5 s) for values that
+        satisfy ``until``: under load this process's executor can hand over a message published before the
+        commands it is meant to reflect (a fresh-clone CI run of 6ee2364 read rejected_commands 0 there)."""
+
+        def values(msg: Any) -> dict[str, str]:
+            status = next(s for s in msg.status if s.name.startswith(NS))
+            return {kv.key: kv.value for kv in status.values}
+
+        msgs = self.diag.wait_for(lambda ms: bool(ms) and (until is None or until(values(ms[-1]))), timeout=5.0,
+                                  since=since)
+        return values(msgs[-1])
 
 
 @pytest.fixture(scope="module")
@@ -199,7 +207,7 @@ def test_bad_command_is_refused_and_node_keeps_publishing(ros: Ros, drive: Drive
     f = drive.forces(0.3)
     assert len(f) > 50 and np.all(np.isfinite(f))
     assert np.all(np.abs(f[:, 2]) < 0.1)  # the stage did not move
-    diag = drive.diagnostics(since=t0 + 1.2)
+    diag = drive.diagnostics(since=t0 + 1.2, until=lambda d: int(d["rejected_commands"]) >= 4)
     assert int(diag["rejected_commands"]) >= 4
     assert "velocity = 100" in diag["last_rejection"] and "stage.max_speed_x" in diag["last_rejection"]
 
