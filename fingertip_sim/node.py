@@ -60,6 +60,7 @@ from std_msgs.msg import Float32, Float64, UInt8
 from std_srvs.srv import SetBool, Trigger
 
 from fingertip_sim import __version__
+from fingertip_sim.gc_pauses import GcPauses
 from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState
 from fingertip_sim.pipeline import (
@@ -136,6 +137,7 @@ class FingertipNode(Node):
         self._t0_wall_ns = time.time_ns()
         self._busy_ns = 0  # compute time per diagnostics window (sum and max over its steps)
         self._busy_max_ns = 0
+        self._gc = GcPauses()  # timed from the physics thread's start (``start``) to its end (``stop``)
 
         reliable = QoSProfile(depth=10)
         self._wrench_msg, self._ratio_msg, self._phase_msg = WrenchStamped(), Float32(), UInt8()  # reused (below)
@@ -180,12 +182,14 @@ class FingertipNode(Node):
                 self.get_logger().info(message)
             else:
                 self.get_logger().error(message)
+        self._gc.install()
         self._thread.start()
 
     def stop(self) -> None:
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
+        self._gc.remove()
         rec, self._recorder = self._recorder, None
         if rec is not None:
             rec.close()
@@ -529,6 +533,7 @@ class FingertipNode(Node):
         loop_rate = (self._steps - steps0) * 1e9 / wall
         busy_mean_us, busy_max_us = self._busy_ns / steps * 1e-3, self._busy_max_ns * 1e-3
         self._busy_ns = self._busy_max_ns = 0
+        gc_pause_ns, gc_generation = self._gc.take_window()
         st = self._pipe.stage.state
         reading = self._pipe.reading
         sat = reading.saturated_axes() if reading is not None else []
@@ -553,6 +558,11 @@ class FingertipNode(Node):
             "overruns": str(self._overruns),
             "step_time_mean_us": f"{busy_mean_us:.1f}",
             "step_time_max_us": f"{busy_max_us:.1f}",
+            # Python's garbage collections stop the physics thread too: the longest in this window, and counts
+            "gc_pause_max_ms": f"{gc_pause_ns * 1e-6:.2f}",
+            "gc_pause_max_generation": str(gc_generation),
+            "gc_collections": "/".join(str(c) for c in self._gc.counts),
+            "gc_pause_total_ms": f"{self._gc.total_ns * 1e-6:.1f}",
             "period_us": f"{self._period_ns * 1e-3:.1f}",
             "reanchors": str(self._reanchors),
             "model_healthy": str(self._health_faults == 0).lower(),

@@ -210,6 +210,11 @@ def test_bad_command_is_refused_and_node_keeps_publishing(ros: Ros, drive: Drive
     diag = drive.diagnostics(since=t0 + 1.2, until=lambda d: int(d["rejected_commands"]) >= 4)
     assert int(diag["rejected_commands"]) >= 4
     assert "velocity = 100" in diag["last_rejection"] and "stage.max_speed_x" in diag["last_rejection"]
+    # the garbage collector's pauses beside the step times: counts per generation, the window's longest
+    counts = [int(c) for c in diag["gc_collections"].split("/")]
+    assert len(counts) == 3 and counts[0] > 0  # a node allocating messages at 1 kHz collects generation 0
+    assert float(diag["gc_pause_max_ms"]) >= 0.0 and int(diag["gc_pause_max_generation"]) in (-1, 0, 1, 2)
+    assert float(diag["gc_pause_total_ms"]) > 0.0
 
 
 def _set(ros: Ros, name: str, value: object) -> Any:
