@@ -67,6 +67,9 @@ class RateResult:
     n_contact: str
     step_mean_us: str
     step_max_us: str
+    gc_pause_ms: float  # the longest garbage-collection pause the node reported over the window
+    gc_generation: int
+    gc_collections: str  # counts per generation at the end, "g0/g1/g2"
 
 
 class Probe(Node):
@@ -77,6 +80,9 @@ class Probe(Node):
         self.clouds = 0
         self.diag: dict[str, str] = {}
         self.recording = False
+        self.gc_watch = False  # from the measurement's start to the diagnostics message after its end
+        self.gc_pause_ms = 0.0  # the node's longest GC pause over those diagnostics windows
+        self.gc_generation = -1
         # best effort as the publisher offers; a deep queue so that a late take here does not drop samples
         qos = QoSProfile(depth=1000, reliability=qos_profile_sensor_data.reliability)
         self.create_subscription(WrenchStamped, f"{NS}/wrench", self._on_wrench, qos)
@@ -101,6 +107,10 @@ class Probe(Node):
         for s in msg.status:
             if s.name.startswith(NS):
                 self.diag = {kv.key: kv.value for kv in s.values}
+                pause = float(self.diag.get("gc_pause_max_ms", "0"))
+                if self.gc_watch and pause > self.gc_pause_ms:
+                    self.gc_pause_ms = pause
+                    self.gc_generation = int(self.diag.get("gc_pause_max_generation", "-1"))
 
 
 def spin_for(node: Node, seconds: float) -> None:
@@ -189,7 +199,7 @@ def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHE
         direction = 1.0
         probe.cmd["velocity"].publish(Float64(data=motion.speed))
         spin_for(probe, min(1.0, motion.stroke / 2.0))  # warm-up: first slip
-        probe.recording = True
+        probe.recording = probe.gc_watch = True
         probe.arrivals.clear()
         end = time.monotonic() + seconds
         next_flip = time.monotonic() + motion.stroke / 2.0
@@ -200,7 +210,8 @@ def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHE
                 probe.cmd["velocity"].publish(Float64(data=direction * motion.speed))
                 next_flip += motion.stroke
         probe.recording = False
-        spin_for(probe, 1.2)  # one more diagnostics message
+        spin_for(probe, 1.2)  # one more diagnostics message: its window is the measurement's end
+        probe.gc_watch = False
     finally:
         stop_node(proc)
         probe.destroy_node()
@@ -227,6 +238,9 @@ def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHE
         n_contact=d.get("n_contact", "?"),
         step_mean_us=d.get("step_time_mean_us", "?"),
         step_max_us=d.get("step_time_max_us", "?"),
+        gc_pause_ms=probe.gc_pause_ms,
+        gc_generation=probe.gc_generation,
+        gc_collections=d.get("gc_collections", "?"),
     )
 
 
@@ -262,8 +276,9 @@ def main() -> int:
         "",
         "| scene | tier | nominal | window | received | expected (from stamps) | achieved rate | vs nominal "
         "| p50 interval | p99 interval | max interval | clouds | node RTF | node overruns / steps "
-        "| node step time, mean / max (last diagnostics window) | contact nodes |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| node step time, mean / max (last diagnostics window) | contact nodes "
+        "| longest GC pause (generation) | GC collections g0/g1/g2 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     runs = [(HEMISPHERE, tier, rate) for tier in args.tiers for rate in args.rates]
     runs += [(FINGERPAD, "bundle", rate) for rate in args.fingerpad_rates]
@@ -274,7 +289,8 @@ def main() -> int:
             f"| {motion.label} | `{tier}` | {rate} Hz | {r.seconds:.1f} s | {r.received} | {r.expected} "
             f"| {r.achieved_hz:.1f} Hz | {100 * (r.achieved_hz / rate - 1):+.2f} % | {r.p50_ms:.3f} ms "
             f"| {r.p99_ms:.3f} ms | {r.max_ms:.2f} ms | {r.clouds} | {r.rtf} | {r.overruns} / {r.steps} "
-            f"| {r.step_mean_us} / {r.step_max_us} us | {r.n_contact} |"
+            f"| {r.step_mean_us} / {r.step_max_us} us | {r.n_contact} | {r.gc_pause_ms:.1f} ms ({r.gc_generation}) "
+            f"| {r.gc_collections} |"
         )
     with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
         cold = startup_time(cache)
