@@ -33,6 +33,7 @@ import collections
 import contextlib
 import ctypes
 import functools
+import gc
 import math
 import sys
 import threading
@@ -138,6 +139,7 @@ class FingertipNode(Node):
         self._busy_ns = 0  # compute time per diagnostics window (sum and max over its steps)
         self._busy_max_ns = 0
         self._gc = GcPauses()  # timed from the physics thread's start (``start``) to its end (``stop``)
+        self._start_collect_ms = 0.0
 
         reliable = QoSProfile(depth=10)
         self._wrench_msg, self._ratio_msg, self._phase_msg = WrenchStamped(), Float32(), UInt8()  # reused (below)
@@ -182,6 +184,12 @@ class FingertipNode(Node):
                 self.get_logger().info(message)
             else:
                 self.get_logger().error(message)
+        # One full collection now, before the clock starts: start-up (model, mesh, numba, rclpy) leaves ~260 000
+        # long-lived objects pending, and the collector's own first full pass over them otherwise lands in the
+        # loop as a 40-140 ms stall (bench/NODE_RATE.md, GC columns). Timed; not counted in the loop's pauses.
+        started = time.perf_counter_ns()
+        gc.collect()
+        self._start_collect_ms = (time.perf_counter_ns() - started) * 1e-6
         self._gc.install()
         self._thread.start()
 
@@ -563,6 +571,7 @@ class FingertipNode(Node):
             "gc_pause_max_generation": str(gc_generation),
             "gc_collections": "/".join(str(c) for c in self._gc.counts),
             "gc_pause_total_ms": f"{self._gc.total_ns * 1e-6:.1f}",
+            "gc_start_collect_ms": f"{self._start_collect_ms:.1f}",
             "period_us": f"{self._period_ns * 1e-3:.1f}",
             "reanchors": str(self._reanchors),
             "model_healthy": str(self._health_faults == 0).lower(),

@@ -215,6 +215,7 @@ def test_bad_command_is_refused_and_node_keeps_publishing(ros: Ros, drive: Drive
     assert len(counts) == 3 and counts[0] > 0  # a node allocating messages at 1 kHz collects generation 0
     assert float(diag["gc_pause_max_ms"]) >= 0.0 and int(diag["gc_pause_max_generation"]) in (-1, 0, 1, 2)
     assert float(diag["gc_pause_total_ms"]) > 0.0
+    assert float(diag["gc_start_collect_ms"]) > 0.0  # the full collection before the clock started
 
 
 def _set(ros: Ros, name: str, value: object) -> Any:
