@@ -66,7 +66,10 @@ class Live:
     """What a subscriber here receives from a node's outputs."""
 
     def __init__(self, ros: Ros, ns: str) -> None:
-        self.wrench = ros.collect(WrenchStamped, f"{ns}/wrench", qos_profile_sensor_data)
+        # best effort as the node offers it, with a deep queue: with the sensor-data depth of 5 a fresh-clone CI run
+        # of d3e931a received 66 of the 125 wrenches of 0.5 s while this process's executor fell behind
+        self.wrench = ros.collect(WrenchStamped, f"{ns}/wrench",
+                                  QoSProfile(depth=5000, reliability=qos_profile_sensor_data.reliability))
         self.ratio = ros.collect(Float32, f"{ns}/contact/stick_ratio", QoSProfile(depth=5000))
         self.phase = ros.collect(UInt8, f"{ns}/contact/phase", QoSProfile(depth=5000))
         self.cloud = ros.collect(PointCloud2, f"{ns}/contact/nodes", QoSProfile(depth=1000))
