@@ -121,6 +121,13 @@ def measured_area_change(path: Path) -> dict[tuple[str, float], float]:
             for r in rows}
 
 
+def measured_error(config: FingertipConfig, measured: dict[tuple[str, float], float],
+                   dt: float = 1.0e-3) -> tuple[dict[tuple[str, float], float], float]:
+    """The model's 1 N area change at each measured (direction, rotation) and their sum of squared errors."""
+    changes = {(d, deg): slide(config, deg, d, 1.0, dt).area_change for (d, deg) in measured}
+    return changes, sum((changes[k] - v) ** 2 for k, v in measured.items())
+
+
 @dataclasses.dataclass(frozen=True)
 class SlidingFit:
     roll_compliance: float  # [rad/(N m)]
@@ -144,7 +151,7 @@ def fit_sliding(config: FingertipConfig, measured: dict[tuple[str, float], float
         nonlocal count
         count += 1
         c = replace_validated(config, roll_compliance=float(math.exp(log_c)), shear_area_reduction=float(beta))
-        e = sum((slide(c, deg, d).area_change - v) ** 2 for (d, deg), v in measured.items())
+        e = measured_error(c, measured)[1]
         if progress is not None:
             progress(math.exp(log_c), beta, e)
         return e
@@ -272,9 +279,8 @@ def prediction_band(config: FingertipConfig, measured: dict[tuple[str, float], f
     for i, log_c in enumerate(logs):
         for j, beta in enumerate(betas):
             c = replace_validated(config, roll_compliance=float(math.exp(log_c)), shear_area_reduction=float(beta))
-            values = {(d, deg, 1.0): slide(c, deg, d, 1.0, dt).area_change for (d, deg) in measured}
-            sse = sum((values[(d, deg, 1.0)] - v) ** 2 for (d, deg), v in measured.items())
-            runs.append((i, j, c, values, sse))
+            changes, sse = measured_error(c, measured, dt)
+            runs.append((i, j, c, {(d, deg, 1.0): v for (d, deg), v in changes.items()}, sse))
         if progress is not None:
             progress(f"  band: roll_compliance {math.exp(log_c):.4g} done")
     # the grid may hold a pair below the simplex's optimum (the SSE is not smooth): the region is the best one's

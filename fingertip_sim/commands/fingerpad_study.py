@@ -161,8 +161,11 @@ def stick_figure(runs: list[fs.SlideResult], path: Path, other_laws: dict[str, l
     return save_figure(fig, path)
 
 
+UNCHANGED = 0.005  # an area change within +-0.5 % counts as "about unchanged" (seed 001's qualitative pattern)
+
+
 def _category(value: float) -> str:
-    return "shrinks" if value < -0.005 else "grows" if value > 0.005 else "about unchanged"
+    return "shrinks" if value < -UNCHANGED else "grows" if value > UNCHANGED else "about unchanged"
 
 
 def band_text(band: fs.PredictionBand, expected: dict[tuple[str, float], str],
@@ -176,7 +179,9 @@ def band_text(band: fs.PredictionBand, expected: dict[tuple[str, float], str],
         if signs.get((d, deg)) == want or key not in band.low:
             continue
         lo, hi = band.low[key], band.high[key]
-        inside = {"shrinks": lo < -0.005, "grows": hi > 0.005, "about unchanged": lo <= 0.005 and hi >= -0.005}[want]
+        # does any value of the band fall in that category
+        inside = {"shrinks": lo < -UNCHANGED, "grows": hi > UNCHANGED,
+                  "about unchanged": lo <= UNCHANGED and hi >= -UNCHANGED}[want]
         covered.append(f"{d} {deg:g} deg spans {band.range_text(key)}, which "
                        + (f"includes seed 001's \"{want}\"" if inside else f"excludes seed 001's \"{want}\""))
     by_force = [f"{k[2]:g} N {band.range_text(k)}" for k in sorted(band.low) if k[2] != 1.0]
@@ -384,9 +389,12 @@ def run(args: argparse.Namespace) -> int:
     changes = [fs.contact_change(config, deg, d, 1.0, args.dt) for deg in angles for d in ("radial", "ulnar")]
     p_map = contact_map_figure(changes, figs / "fingerpad_contact_map.png")
     edge_rows: list[list[object]] = []
+    trailing_lifts = []
     for c in changes:
         kept, new = _membership(c)
         trailing, leading, centroid = (round(m, 9) + 0.0 for m in c.moves())  # + 0.0: no "-0.00"
+        if trailing > 1e-9:
+            trailing_lifts.append(f"{c.direction} {c.theta_deg:g} deg")
         lifted = float(c.onset_area[~kept].sum() / c.onset_area.sum())
         added = float(c.end_area[~new].sum() / c.onset_area.sum())
         edge_rows.append([f"{c.theta_deg:g}", c.direction, _pct(at_1n[(c.direction, c.theta_deg)].area_change),
@@ -395,7 +403,6 @@ def run(args: argparse.Namespace) -> int:
     edge_table = checked_table(
         "contact edges", ["rotation [deg]", "direction", "area change", "trailing edge [mm]", "leading edge [mm]",
                           "centroid [mm]", "area lifted off", "area touched down"], edge_rows, (3, 4, 5))
-    trailing_lifts = [f"{c.direction} {c.theta_deg:g} deg" for c in changes if c.moves()[0] > 1e-9]
     p_cof = cof_figure(results, cal.seed002_rows(args.reference / "seed002_table1.csv"), figs / "fingerpad_cof.png")
     stick_runs = [r for r in results if r.force == 1.0 and r.direction == "radial" and r.theta_deg in (0.0, 45.0)]
     other_laws = {name: [fs.slide(change(r), r.theta_deg, r.direction, r.force, args.dt) for r in stick_runs]
@@ -455,8 +462,7 @@ def run(args: argparse.Namespace) -> int:
         for r in sorted(results, key=lambda r: (r.direction, r.theta_deg, r.force)) if r.force in forces]
     cof_table = checked_table("CoF", ["F_n [N]", "rotation [deg]", "direction", "static CoF", "dynamic CoF"],
                               cof_rows, (3, 4))
-    signs = {(r.direction, r.theta_deg): ("shrinks" if r.area_change < -0.005 else "grows" if r.area_change > 0.005
-                                          else "about unchanged") for r in results if r.force == 1.0}
+    signs = {(r.direction, r.theta_deg): _category(r.area_change) for r in results if r.force == 1.0}
     pattern = "; ".join(f"{d} {deg:g} deg: {s}" for (d, deg), s in sorted(signs.items()))
     expected = {("radial", a): "shrinks" for a in angles} | {
         ("ulnar", 0.0): "shrinks", ("ulnar", 15.0): "about unchanged", ("ulnar", 30.0): "grows",

@@ -141,12 +141,17 @@ def check_width(membrane: PrefixMembrane) -> None:
         )
 
 
-def check_stage(stage: StageInput, bundle: Bundle) -> None:
-    """ValueError naming a non-finite stage value or a depth beyond the fingertip."""
+def check_finite(stage: StageInput) -> None:
+    """ValueError naming a non-finite stage value."""
     for name in ("depth", "x", "y", "vx", "vy", "theta"):
         value = getattr(stage, name)
         if not math.isfinite(value):
             raise ValueError(f"stage.{name} = {value!r} is not finite")
+
+
+def check_stage(stage: StageInput, bundle: Bundle) -> None:
+    """ValueError naming a non-finite stage value or a depth beyond the fingertip."""
+    check_finite(stage)
     if stage.depth >= bundle.shape.base_height:
         raise ValueError(
             f"stage.depth = {stage.depth!r} m is beyond the fingertip: it must be < {bundle.shape.base_height:g} m"
@@ -847,10 +852,8 @@ class SurfaceSolver:
     def step(self, stage: StageInput, dt: float) -> ContactState:
         if type(dt) is not float or not 0.0 < dt < math.inf:
             dt = check_dt(dt)
-        if self._pad is not None:
-            for name in ("depth", "x", "y", "vx", "vy", "theta"):
-                if not math.isfinite(getattr(stage, name)):
-                    raise ValueError(f"stage.{name} = {getattr(stage, name)!r} is not finite")
+        if self._pad is not None:  # its depth limit is the path's (fully compressed columns), not the base plane
+            check_finite(stage)
             return self._pad.step(stage, dt)
         s = self.surface
         depth = stage.depth
