@@ -63,6 +63,11 @@ class Fingertip:
         """Largest admissible |theta| [rad], the finger's roll about its own axis (inf where the shape ignores it)."""
         return self._bundle.shape.max_orientation
 
+    @property
+    def yaw_refusal(self) -> str | None:
+        """None when the tier models yaw about the plate normal (``StageInput.psi``, ``omega``), else why not."""
+        return self._no_yaw
+
     def max_stable_dt(self) -> float | None:
         """Largest stable time step of the tier, None when every dt is stable."""
         return self._solver.max_stable_dt()

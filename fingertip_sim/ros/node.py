@@ -50,13 +50,14 @@ import re
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Twist, Wrench, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -80,8 +81,9 @@ from fingertip_sim.model.warmup import kernels_cached
 from fingertip_sim.ros import lifecycle
 from fingertip_sim.ros.frames import FramePublisher, stamp_of
 from fingertip_sim.ros.gc_monitor import GcPauses
+from fingertip_sim.ros.joints import JointStatePublisher
 from fingertip_sim.ros.parameters import NodeConfig, apply_changes, declare_all
-from fingertip_sim.sim.command_intake import CommandIntake
+from fingertip_sim.sim.command_intake import TOPIC_KINDS, CommandIntake
 from fingertip_sim.sim.pacing import Pacer
 from fingertip_sim.sim.pipeline import (
     CLOUD_FIELDS,
@@ -96,7 +98,7 @@ from fingertip_sim.sim.pipeline import (
 from fingertip_sim.sim.pipeline import ContactModel as ContactModel  # re-exported: it used to live here
 from fingertip_sim.sim.safe_yaml import YamlFileError, load_yaml_file
 from fingertip_sim.sim.scene import Scene, SceneError, ScenePlayer, load_scene
-from fingertip_sim.sim.stage import COMMAND_KINDS, CommandError
+from fingertip_sim.sim.stage import CommandError
 
 EXIT_OK, EXIT_UNHEALTHY, EXIT_CONFIG, EXIT_CRASH, EXIT_RECORDING = 0, 1, 2, 3, 4
 # off real time the loop waits while the recorder holds more than this many messages (its queue holds 20 000)
@@ -108,6 +110,12 @@ _PR_SET_TIMERSLACK = 29
 COMMAND_LOG_TOPIC = "~/command_log"  # recorded only: every stage command with arrival and effect times
 # most commands taken per topic and step: a flood beyond it waits for the next step instead of stalling this one
 COMMAND_TAKE_LIMIT = 1000
+# the command topics that are not std_msgs/Float64, and how their messages map to TOPIC_KINDS' components
+_COMMAND_TYPES: dict[str, Any] = {"twist": Twist, "load": Wrench}
+_COMMAND_PARTS: dict[str, Callable[[Any], tuple[float, ...]]] = {
+    "twist": lambda m: (m.linear.x, m.linear.y, m.angular.z),
+    "load": lambda m: (m.force.x, m.force.y, m.torque.z),
+}
 _WARN_INTERVAL_NS = 1_000_000_000  # refused-command warnings at most once a second (a flood must not log each)
 
 
@@ -189,6 +197,7 @@ class FingertipNode(Node):
         self._phase_pub = self.create_publisher(UInt8, "~/contact/phase", reliable)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
         self._frames = FramePublisher(self)  # /tf and /tf_static (fingertip_sim/ros/frames.py)
+        self._joints = JointStatePublisher(self)  # ~/joint_states (fingertip_sim/ros/joints.py)
         # only when asked or off real time: at 1:1 a stray /clock would fight a graph's real clock source
         self._clock_pub = (
             self.create_publisher(Clock, "/clock", reliable)
@@ -197,15 +206,16 @@ class FingertipNode(Node):
         self._clock_msg = Clock()
         self._clock_ns = -1  # the simulated time last published on /clock
         # which outputs have a subscriber and which command topics a publisher; always all at 1:1 (see _check_graph)
-        self._listened = {"wrench": True, "ratio": True, "phase": True, "clock": True, "tf": True}
+        self._listened = {"wrench": True, "ratio": True, "phase": True, "clock": True, "tf": True, "joints": True}
         self._next_graph_ns = 0
         srv_group = MutuallyExclusiveCallbackGroup()
         # keep-all: a full queue holds a reliable publisher back instead of dropping its oldest command (DDS HISTORY),
         # so every command gets counted however long the physics thread is descheduled
         polled, cmd_qos = PolledCallbackGroup(), QoSProfile(history=HistoryPolicy.KEEP_ALL)
         self._cmd_subs = [
-            (kind, self.create_subscription(Float64, f"~/cmd/{kind}", _never_called, cmd_qos, callback_group=polled))
-            for kind in COMMAND_KINDS
+            (topic, self.create_subscription(
+                _COMMAND_TYPES.get(topic, Float64), f"~/cmd/{topic}", _never_called, cmd_qos, callback_group=polled))
+            for topic in TOPIC_KINDS
         ]
         self._cmd_live = list(self._cmd_subs)  # the command topics taken from each step
         self.create_service(Trigger, "~/reset", self._on_reset, callback_group=srv_group)
@@ -371,7 +381,7 @@ class FingertipNode(Node):
         try:
             rec = BagRecorder(path, parameters=self._all_parameters(), model_version=f"fingertip_sim {__version__}")
             for pub in (self._wrench_pub, self._cloud_pub, self._ratio_pub, self._phase_pub, self._diag_pub,
-                        *self._frames.publishers):
+                        self._joints.publisher, *self._frames.publishers):
                 rec.add_topic(pub.topic_name, cast(type, pub.msg_type), pub.qos_profile)
             rec.add_command_log(self.resolve_topic_name(COMMAND_LOG_TOPIC))
         except Exception as e:
@@ -408,16 +418,20 @@ class FingertipNode(Node):
         ``topics`` (default: the live ones)."""
         intake = self._intake
         for kind, sub in self._cmd_live if topics is None else topics:
+            msg_type, parts = sub.msg_type, _COMMAND_PARTS.get(kind)
             with sub.handle:
                 for _ in range(COMMAND_TAKE_LIMIT):
-                    taken = sub.handle.take_message(Float64, False)
+                    taken = sub.handle.take_message(msg_type, False)
                     if taken is None:
                         break
                     msg, info = taken
                     # the middleware's receive and the publisher's send time (system clock; 0 if not provided)
                     arrival = int(info.get("received_timestamp") or 0) or time.time_ns()
                     publish = int(info.get("source_timestamp") or 0) or arrival
-                    error = intake.offer(kind, msg.data, arrival, publish)
+                    if parts is None:
+                        error = intake.offer(kind, msg.data, arrival, publish)
+                    else:
+                        error = intake.offer_parts(kind, parts(msg), arrival, publish)
                     if error is not None:
                         self._warn_rejected(kind, error)
 
@@ -425,13 +439,17 @@ class FingertipNode(Node):
         applied_wall_ns = time.time_ns()
         for c in self._intake.take():
             try:
-                self._pipe.command(c.kind, c.value)
+                for kind, value in c.commands:
+                    self._pipe.stage.check(kind, value)
+                for kind, value in c.commands:
+                    self._pipe.command(kind, value)
             except CommandError as e:  # only if a parameter change moved a limit since it was checked
                 self._intake.reject_applied(e)
                 self._warn_rejected(c.kind, e)
                 continue
-            self._log_command(c.kind, c.value, c.arrival_wall_ns, sim_ns, publish_wall_ns=c.publish_wall_ns,
-                              applied_wall_ns=applied_wall_ns)
+            for kind, value in c.commands:
+                self._log_command(kind, value, c.arrival_wall_ns, sim_ns, publish_wall_ns=c.publish_wall_ns,
+                                  applied_wall_ns=applied_wall_ns)
 
     def _warn_rejected(self, kind: str, error: CommandError) -> None:
         # throttled here, not by rclpy: its throttle check costs more than taking a command
@@ -586,8 +604,12 @@ class FingertipNode(Node):
             if pipe.signals_due:
                 self._publish_clock(stamp_ns)
                 self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)
-                if self._listened["tf"] or self._recorder is not None:
-                    self._frames.on_wrench_step(sim_ns, stamp_ns, pipe.stage.state, pipe.configs, self._recorder)
+                if self._listened["tf"] or self._listened["joints"] or self._recorder is not None:
+                    stage_state = pipe.stage.state
+                    if self._listened["tf"] or self._recorder is not None:
+                        self._frames.on_wrench_step(sim_ns, stamp_ns, stage_state, pipe.configs, self._recorder)
+                    self._joints.on_wrench_step(sim_ns, stamp_ns, cfg.joint_state_rate, stage_state, state,
+                                                self._recorder)
             if pipe.cloud_due and (self._recorder is not None or self._cloud_pub.get_subscription_count() > 0):
                 self._publish_clock(stamp_ns)
                 self._publish_cloud(state, stamp_ns, sim_ns, cfg.plate_frame_id)
@@ -631,6 +653,7 @@ class FingertipNode(Node):
         listened["phase"] = self._phase_pub.get_subscription_count() > 0
         listened["clock"] = self._clock_pub is not None and self._clock_pub.get_subscription_count() > 0
         listened["tf"] = any(p.get_subscription_count() > 0 for p in self._frames.publishers)
+        listened["joints"] = self._joints.publisher.get_subscription_count() > 0
         live = [(kind, sub) for kind, sub in self._cmd_subs if sub.get_publisher_count() > 0]
         # a publisher that sent and left since the last check: its commands are queued still, take them now
         self._take_commands([t for t in self._cmd_live if t not in live])

@@ -73,6 +73,10 @@ class NodeConfig:
         100, unit="Hz", description="/tf rate (plate -> loadcell -> fingertip), on wrench steps: at most wrench_rate",
         low=1, high=5000,
     )
+    joint_state_rate: int = spec(
+        100, unit="Hz", description="~/joint_states rate (the stage's axes and the plate), on wrench steps: at most "
+        "wrench_rate", low=1, high=5000,
+    )
     record_path: str = spec(
         "", unit="", description="bag directory ~/record writes (empty: recordings/fingertip_<time> in the cwd)"
     )

@@ -12,7 +12,9 @@ applies. The semantics:
   between two steps only the newest is applied, the older ones are ``superseded`` (no step ran while
   they were the target, so applying them would change nothing the model sees);
 - the newest commands of different topics are applied in the order they arrived, since ``depth`` and
-  ``normal_force`` both drive the depth axis and the later one sets its mode.
+  ``normal_force`` both drive the depth axis and the later one sets its mode;
+- a topic with several components (``twist``, ``load``: ``TOPIC_KINDS``) is one command: all its components
+  are admissible or the whole message is refused, and they are applied together, in component order.
 """
 
 from __future__ import annotations
@@ -20,18 +22,36 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from fingertip_sim.sim.stage import COMMAND_KINDS, CommandError
+from fingertip_sim.sim.stage import COMMAND_KINDS, LOAD_KINDS, VELOCITY_KINDS, CommandError
+
+# The command topics ``~/cmd/<topic>`` and the stage command kinds each message sets, in order. The scalar
+# topics (std_msgs/Float64) are named after their kind; ``twist`` is geometry_msgs/Twist (linear.x, linear.y
+# [m/s], angular.z [rad/s]) and ``load`` geometry_msgs/Wrench (force.x, force.y [N], torque.z [N m]).
+TOPIC_KINDS: dict[str, tuple[str, ...]] = {
+    "depth": ("depth",),
+    "normal_force": ("normal_force",),
+    "velocity": ("velocity",),
+    "orientation": ("orientation",),
+    "twist": VELOCITY_KINDS,
+    "load": LOAD_KINDS,
+}
 
 
 @dataclass(frozen=True)
 class PendingCommand:
     """A validated set-point waiting for the next step boundary, with its wall-clock times [ns]."""
 
-    kind: str
+    kind: str  # the topic, for a topic of several components (``parts``)
     value: float
     arrival_wall_ns: int  # when the middleware received it
     publish_wall_ns: int  # when its publisher sent it (= arrival if unknown)
     order: int  # offer order, across topics
+    parts: tuple[tuple[str, float], ...] = ()  # (kind, value) of each component of a several-component topic
+
+    @property
+    def commands(self) -> tuple[tuple[str, float], ...]:
+        """The stage commands to apply, in order: (kind, value) pairs."""
+        return self.parts or ((self.kind, self.value),)
 
 
 class CommandIntake:
@@ -70,6 +90,27 @@ class CommandIntake:
         self.rejected += 1
         self.last_rejection = str(err)
         return err
+
+    def offer_parts(
+        self, topic: str, values: tuple[float, ...], arrival_wall_ns: int, publish_wall_ns: int
+    ) -> CommandError | None:
+        """Count and validate one message of a several-component ``topic`` (``TOPIC_KINDS``): all or nothing."""
+        kinds = TOPIC_KINDS.get(topic, ())
+        if len(kinds) < 2:
+            return self.offer(topic if not kinds else kinds[0], values[0], arrival_wall_ns, publish_wall_ns)
+        self.received += 1
+        try:
+            parts = tuple((k, self._check(k, v)) for k, v in zip(kinds, values, strict=True))
+        except (CommandError, ValueError) as e:
+            err = e if isinstance(e, CommandError) else CommandError(f"{topic}: {e}")
+            self.rejected += 1
+            self.last_rejection = str(err)
+            return err
+        if topic in self._slots:
+            self.superseded += 1
+        self._order += 1
+        self._slots[topic] = PendingCommand(topic, 0.0, arrival_wall_ns, publish_wall_ns, self._order, parts)
+        return None
 
     def take(self) -> list[PendingCommand]:
         """The newest valid command of each topic since the last take, in arrival order; counted as applied."""

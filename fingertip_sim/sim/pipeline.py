@@ -13,7 +13,8 @@ A step, in this order:
 2. the stage moves by ``dt`` (force control feeds back the model's true normal force of the previous
    step), the model steps, and its state is checked: a non-finite or failing step marks a fault, and the
    model is reset (no contact) so the session goes on; force control that reaches the depth limit short
-   of its set-point sets ``notice`` (once, as it gets there) and holds the stage at the limit;
+   of its set-point sets ``notice`` (once, as it gets there) and holds the stage at the limit, as does the held
+   plate of load mode reaching a travel or speed limit of the planar axes;
 3. on every ``decimation``-th step (``rate / wrench_rate``) the loadcell is sampled (seeded noise and
    bias drift over ``dt * decimation``): ``signals_due`` and ``reading`` are set;
 4. ``cloud_due`` is set every ``1 / cloud_rate`` of simulated time (the node builds the contact-node
@@ -26,6 +27,7 @@ reset returns model, stage and loadcell to their initial state, not the clock).
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable, Mapping
 from typing import Any, Protocol
 
@@ -35,7 +37,8 @@ from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState, StageInput, no_contact_state
 from fingertip_sim.sim.loadcell import Loadcell, Reading
-from fingertip_sim.sim.stage import Stage
+from fingertip_sim.sim.plate import contact_stiffness, stable_mass
+from fingertip_sim.sim.stage import Stage, StageConfig
 
 CLOUD_FIELDS = ("x", "y", "z", "fn", "ft_x", "ft_y", "u_x", "u_y", "stick")
 
@@ -57,6 +60,9 @@ class ContactModel(Protocol):
 
     @property
     def max_orientation(self) -> float: ...
+
+    @property
+    def yaw_refusal(self) -> str | None: ...
 
 
 ModelFactory = Callable[[FingertipConfig], ContactModel]
@@ -105,6 +111,8 @@ class Pipeline:
 
     def __init__(self, configs: Mapping[str, Any], model_factory: ModelFactory | None = None) -> None:
         self.factory = model_factory or default_model_factory
+        # (k_xy, k_yaw) of each model built (build_model may run on another thread than the one applying it)
+        self._stiffness: weakref.WeakKeyDictionary[Any, tuple[float, float]] = weakref.WeakKeyDictionary()
         node = configs[""]
         self.period_ns = period_ns(int(node.rate))
         self.dt = self.period_ns * 1e-9
@@ -113,8 +121,10 @@ class Pipeline:
         self.configs = dict(configs)
         self.model = self.build_model(configs["model."])
         self.stage = Stage(
-            configs["stage."], max_depth=float(self.model.max_depth), max_orientation=float(self.model.max_orientation)
+            configs["stage."], max_depth=float(self.model.max_depth), max_orientation=float(self.model.max_orientation),
+            yaw_refusal=self.model.yaw_refusal,
         )
+        self._check_plate(configs["stage."], self.model)
         self.loadcell = Loadcell(configs["loadcell."])
         self.cloud_period_ns = period_ns(int(node.cloud_rate))
         self.k = 0
@@ -143,7 +153,22 @@ class Pipeline:
                 f"rate = {self.rate} Hz gives dt = {self.dt:g} s, above the stable limit "
                 f"{limit:g} s of tier {config.tier!r}: raise rate to >= {math.ceil(1.0 / limit)} Hz or change tier"
             )
+        self._stiffness[model] = contact_stiffness(
+            model, float(model.max_depth), self.dt, yaw=model.yaw_refusal is None
+        )
         return model
+
+    def _check_plate(self, stage: StageConfig, model: ContactModel) -> None:
+        """ConfigError if the held plate is too light for its explicit coupling to ``model`` at this ``dt``."""
+        k_xy, k_yaw = self._stiffness.get(model, (0.0, 0.0))
+        for name, value, k, unit in (("plate_mass", stage.plate_mass, k_xy, "kg"),
+                                     ("plate_yaw_inertia", stage.plate_yaw_inertia, k_yaw, "kg m^2")):
+            lightest = stable_mass(k, self.dt)
+            if value < lightest:
+                raise ConfigError(
+                    f"stage.{name} = {value:g} {unit} is below {lightest:.3g} {unit}, the lightest object the "
+                    f"contact's stiffness {k:.3g} at full depth holds stably at dt = {self.dt:g} s: raise it or rate"
+                )
 
     # ------------------------------------------------------------------ changes at a step boundary
     def command(self, kind: str, value: float) -> None:
@@ -169,11 +194,13 @@ class Pipeline:
         """
         if model is None and new["model."] != self.configs["model."]:
             model = self.build_model(new["model."])
+        self._check_plate(new["stage."], model or self.model)
         if model is not None:
             self.model = model
             self.state = no_contact_state()
         self.stage.reconfigure(
-            new["stage."], max_depth=float(self.model.max_depth), max_orientation=float(self.model.max_orientation)
+            new["stage."], max_depth=float(self.model.max_depth), max_orientation=float(self.model.max_orientation),
+            yaw_refusal=self.model.yaw_refusal,
         )
         self.loadcell.reconfigure(new["loadcell."])
         self.cloud_period_ns = period_ns(int(new[""].cloud_rate))
@@ -192,9 +219,12 @@ class Pipeline:
     def step(self) -> ContactState:
         """One physics step (module docstring); returns the new state (no contact after a fault)."""
         dt = self.dt
-        was_saturated = self.stage.force_saturated
-        stage_in = self.stage.step(dt, float(self.state.force[2]))
+        was_saturated, was_held = self.stage.force_saturated, self.stage.planar_limit
+        force = self.state.force
+        stage_in = self.stage.step(dt, float(force[2]), (float(force[0]), float(force[1]), self.state.torque_z))
         self.notice = "" if was_saturated or not self.stage.force_saturated else self._saturation_notice()
+        if self.stage.planar_limit and not was_held:
+            self.notice = f"the held plate reached a limit of the planar axes: {self.stage.planar_limit}"
         t_after = (self.sim_ns + self.period_ns) * 1e-9
         try:
             state = self.model.step(stage_in, dt)

@@ -14,9 +14,15 @@ A scene file is YAML::
       - {t: 0.6, velocity: 5.0e-3}     # m/s (slide, sign = direction)
       - {t: 2.6, velocity: 0.0, orientation: 0.0}   # rad
 
-The keys are the stage command kinds (``fingertip_sim.sim.stage.COMMAND_KINDS``), which are also the
-names of the node's command topics ``~/cmd/<kind>``. Commands are targets for the stage, which
-reaches them within its limits. Several commands at the same time are applied in file order.
+The keys are the stage command kinds (``fingertip_sim.sim.stage.COMMAND_KINDS``) and the two planar
+commands of the node's topics ``~/cmd/twist`` and ``~/cmd/load``, each a small mapping whose missing
+fields are zero, as in their messages::
+
+      - {t: 1.0, twist: {x: 3.0e-3, y: 3.0e-3, yaw: 0.0}}   # m/s, m/s, rad/s: velocity mode
+      - {t: 1.0, load: {x: 0.4, y: 0.0, torque: 0.0}}      # N (world frame), N, N m: load mode (a held plate)
+
+Commands are targets for the stage, which reaches them within its limits. Several commands at the same
+time are applied in file order (a mapping's fields in the order x, y, yaw / torque).
 
 Scenes are found by name in ``config/scenarios/NAME.yaml``: in the source checkout, then under
 ``share/fingertip_sim/config/scenarios`` of every prefix on ``AMENT_PREFIX_PATH`` (colcon install) and of
@@ -35,7 +41,14 @@ from pathlib import Path
 from typing import Any
 
 from fingertip_sim.sim.safe_yaml import YamlFileError, load_yaml_file
-from fingertip_sim.sim.stage import COMMAND_KINDS, COMMAND_UNITS, Stage
+from fingertip_sim.sim.stage import COMMAND_KINDS, COMMAND_UNITS, LOAD_KINDS, VELOCITY_KINDS, Stage
+
+# the planar commands of a scene: key -> (field, stage command kind) in the order they are applied
+PLANAR_KEYS: dict[str, tuple[tuple[str, str], ...]] = {
+    "twist": tuple(zip(("x", "y", "yaw"), VELOCITY_KINDS, strict=True)),
+    "load": tuple(zip(("x", "y", "torque"), LOAD_KINDS, strict=True)),
+}
+SCENE_KEYS = (*COMMAND_KINDS, *PLANAR_KEYS)
 
 DEFAULT_SCENE = "press_slide"
 _PACKAGE = "fingertip_sim"
@@ -109,12 +122,28 @@ def parse_scene(data: Any, name: str = "scene") -> Scene:
         last_t = t
         kinds = [k for k in entry if k != "t"]
         if not kinds:
-            raise SceneError(f"{where}: no command (one of {', '.join(COMMAND_KINDS)})")
+            raise SceneError(f"{where}: no command (one of {', '.join(SCENE_KEYS)})")
         for k in kinds:
+            if k in PLANAR_KEYS:
+                events.extend(_planar_events(entry[k], t, k, where))
+                continue
             if k not in COMMAND_KINDS:
-                raise SceneError(f"{where}: unknown command {k!r}, must be one of {', '.join(COMMAND_KINDS)}")
+                raise SceneError(f"{where}: unknown command {k!r}, must be one of {', '.join(SCENE_KEYS)}")
             events.append(SceneEvent(t, k, _number(entry[k], f"{where}.{k}", COMMAND_UNITS[k])))
     return Scene(name=name, description=str(data.get("description", "")), duration=duration, events=tuple(events))
+
+
+def _planar_events(value: Any, t: float, key: str, where: str) -> list[SceneEvent]:
+    """The stage commands of a ``twist`` or ``load`` mapping: every component, missing ones zero."""
+    fields = PLANAR_KEYS[key]
+    names = [f for f, _ in fields]
+    if not isinstance(value, Mapping):
+        raise SceneError(f"{where}.{key} = {value!r} must be a mapping with fields {', '.join(names)}")
+    unknown = set(value) - set(names)
+    if unknown:
+        raise SceneError(f"{where}.{key}: unknown fields {sorted(unknown)}, must be among {', '.join(names)}")
+    return [SceneEvent(t, kind, _number(value.get(f, 0.0), f"{where}.{key}.{f}", COMMAND_UNITS[kind]))
+            for f, kind in fields]
 
 
 def scene_dirs() -> list[Path]:

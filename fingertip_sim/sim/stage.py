@@ -1,4 +1,4 @@
-"""The virtual 2-DOF stage that carries the fingertip: depth, slide and rotation, with real limits.
+"""The virtual stage that carries the fingertip: depth, planar slide and yaw, roll, and the held plate.
 
 Pure Python (no ROS), shared by the node and the offline simulator. It owns the motion of the
 fingertip base: commands are *targets* that the stage reaches within its speed, acceleration and
@@ -9,9 +9,23 @@ Axes (plate frame of ``fingertip_sim.model.state``):
   position control (``command("depth", d)``: a time-optimal approach at ``max_speed_z`` /
   ``max_accel_z``) and normal-force control (``command("normal_force", f)``: a PID on the normal-force
   error whose output is the depth velocity, as the thesis's rig held the normal force while sliding).
-- slide ``x``: horizontal velocity control (``command("velocity", v)`` [m/s], sign = direction),
-  reached at ``max_accel_x``; the stage brakes so that it stops at its travel limit ``±travel_x``.
-- orientation ``theta``: rotation about the finger's axial axis [rad], position control.
+- planar axes ``x``, ``y`` and yaw ``psi`` about the plate normal through the fingertip's axis, driven in one
+  of two modes (``PlanarMode``):
+
+  - velocity mode (the papers' rig): the stage moves the fingertip over the clamped plate at the commanded
+    velocities ``velocity`` (x) [m/s], ``velocity_y`` [m/s] and ``yaw_rate`` [rad/s], reached at the axis's
+    acceleration limit and braked so that each axis stops at its travel limit (``travel_x``, ``travel_y``,
+    ``yaw_travel``);
+  - load mode (a held object): the stage's planar axes brake to rest and hold, and the plate is free, an
+    object of ``plate_mass`` and ``plate_yaw_inertia`` pushed by the commanded load ``load_x``, ``load_y`` [N]
+    (world frame) and ``load_torque`` [N m] and held by the contact's friction (``fingertip_sim.sim.plate``).
+    The same travel and speed limits bound the fingertip's motion relative to the plate: at a travel limit
+    the plate stops dead against it, beyond a speed limit it is held to it (``planar_limit`` says which).
+
+  A velocity command switches to velocity mode (clamping the plate where it is, the other velocity targets
+  zero until commanded), a load command to load mode (the other load components zero until commanded).
+  The model sees the fingertip's pose relative to the plate, in the plate's frame (``input``).
+- orientation ``theta``: the finger's roll about its own axial axis [rad], position control.
 
 The default limits are those of the Thorlabs LTS150 stages of the thesis's rig (150 mm travel, 50 mm/s):
 ``travel_x = 75 mm`` either side of the start, ``max_speed_x = 50 mm/s``.
@@ -32,10 +46,20 @@ from typing import Literal
 
 from fingertip_sim.model.params import spec, validate
 from fingertip_sim.model.state import StageInput
+from fingertip_sim.sim.plate import Plate, world_to_plate
 
-CommandKind = Literal["depth", "normal_force", "velocity", "orientation"]
-COMMAND_KINDS: tuple[CommandKind, ...] = ("depth", "normal_force", "velocity", "orientation")
-COMMAND_UNITS: dict[str, str] = {"depth": "m", "normal_force": "N", "velocity": "m/s", "orientation": "rad"}
+CommandKind = Literal[
+    "depth", "normal_force", "velocity", "orientation", "velocity_y", "yaw_rate", "load_x", "load_y", "load_torque"
+]
+COMMAND_KINDS: tuple[CommandKind, ...] = (
+    "depth", "normal_force", "velocity", "orientation", "velocity_y", "yaw_rate", "load_x", "load_y", "load_torque"
+)
+COMMAND_UNITS: dict[str, str] = {
+    "depth": "m", "normal_force": "N", "velocity": "m/s", "orientation": "rad", "velocity_y": "m/s",
+    "yaw_rate": "rad/s", "load_x": "N", "load_y": "N", "load_torque": "N m",
+}
+VELOCITY_KINDS = ("velocity", "velocity_y", "yaw_rate")  # x, y, yaw
+LOAD_KINDS = ("load_x", "load_y", "load_torque")
 
 
 class CommandError(ValueError):
@@ -47,6 +71,13 @@ class DepthMode(enum.IntEnum):
 
     POSITION = 0
     FORCE = 1
+
+
+class PlanarMode(enum.IntEnum):
+    """How the planar axes (x, y, yaw) are driven: the stage moves over a clamped plate, or a load moves the plate."""
+
+    VELOCITY = 0
+    LOAD = 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,14 +105,53 @@ class StageConfig:
         0.075, unit="m", description="slide travel either side of the start (LTS150: 150 mm)", low=0.0, high=1.0,
         low_open=True,
     )
+    max_speed_y: float = spec(
+        0.05, unit="m/s", description="lateral axis speed limit", low=0.0, high=1.0, low_open=True
+    )
+    max_accel_y: float = spec(
+        0.5, unit="m/s^2", description="lateral axis acceleration limit", low=0.0, high=100.0, low_open=True
+    )
+    travel_y: float = spec(
+        0.075, unit="m", description="lateral travel either side of the start", low=0.0, high=1.0, low_open=True
+    )
+    max_yaw_rate: float = spec(
+        2.0, unit="rad/s", description="yaw (about the plate normal) speed limit", low=0.0, high=100.0, low_open=True
+    )
+    max_yaw_accel: float = spec(
+        20.0, unit="rad/s^2", description="yaw acceleration limit", low=0.0, high=1.0e4, low_open=True
+    )
+    yaw_travel: float = spec(
+        math.pi, unit="rad", description="yaw travel either side of the start", low=0.0, high=2.0 * math.pi,
+        low_open=True,
+    )
     max_angular_speed: float = spec(
-        2.0, unit="rad/s", description="rotation speed limit", low=0.0, high=100.0, low_open=True
+        2.0, unit="rad/s", description="roll (orientation) speed limit", low=0.0, high=100.0, low_open=True
     )
     max_angular_accel: float = spec(
-        20.0, unit="rad/s^2", description="rotation acceleration limit", low=0.0, high=1.0e4, low_open=True
+        20.0, unit="rad/s^2", description="roll acceleration limit", low=0.0, high=1.0e4, low_open=True
     )
     theta_max: float = spec(
-        math.pi, unit="rad", description="rotation travel either side of zero", low=0.0, high=2.0 * math.pi
+        math.pi, unit="rad", description="roll travel either side of zero", low=0.0, high=2.0 * math.pi
+    )
+    max_load: float = spec(
+        50.0, unit="N", description="largest load force component accepted (load mode)", low=0.0, high=1.0e4,
+        low_open=True,
+    )
+    max_load_torque: float = spec(
+        1.0, unit="N m", description="largest load torque accepted (load mode)", low=0.0, high=100.0, low_open=True
+    )
+    plate_mass: float = spec(
+        0.2, unit="kg", description="mass of the held plate (load mode)", low=1.0e-3, high=1.0e3
+    )
+    plate_yaw_inertia: float = spec(
+        2.0e-4, unit="kg m^2", description="yaw inertia of the held plate about its reference point (load mode)",
+        low=1.0e-7, high=100.0,
+    )
+    plate_damping: float = spec(
+        0.5, unit="N s/m", description="viscous damping of the plate's slide (load mode)", low=0.0, high=1.0e4
+    )
+    plate_yaw_damping: float = spec(
+        1.0e-4, unit="N m s/rad", description="viscous damping of the plate's yaw (load mode)", low=0.0, high=100.0
     )
     max_normal_force: float = spec(
         20.0, unit="N", description="largest normal-force set-point accepted", low=0.0, high=1000.0, low_open=True
@@ -103,7 +173,12 @@ class StageConfig:
 
 @dataclasses.dataclass(frozen=True)
 class StageState:
-    """A snapshot of the stage: where it is, how fast it moves, and what it is heading for."""
+    """A snapshot of the stage: where it is, how fast it moves, and what it is heading for.
+
+    ``x``, ``y``, ``yaw`` (and their rates) are the stage's own planar axes in the world (rig) frame;
+    ``plate_*`` the plate's pose and velocity there (zero until load mode moves it). The model sees their
+    difference, in the plate's frame (``Stage.input``). ``omega`` is the roll rate (of ``theta``).
+    """
 
     mode: DepthMode
     depth: float
@@ -116,6 +191,20 @@ class StageState:
     force_target: float
     velocity_target: float
     theta_target: float
+    planar_mode: PlanarMode = PlanarMode.VELOCITY
+    y: float = 0.0
+    vy: float = 0.0
+    yaw: float = 0.0
+    yaw_rate: float = 0.0
+    velocity_y_target: float = 0.0
+    yaw_rate_target: float = 0.0
+    load: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    plate_x: float = 0.0
+    plate_y: float = 0.0
+    plate_yaw: float = 0.0
+    plate_vx: float = 0.0
+    plate_vy: float = 0.0
+    plate_yaw_rate: float = 0.0
 
 
 def _approach(pos: float, vel: float, target: float, v_max: float, a_max: float, dt: float) -> tuple[float, float]:
@@ -169,14 +258,21 @@ class Stage:
     _depth_target: float
     _force_target: float
     _velocity_target: float
+    _velocity_y_target: float
+    _yaw_rate_target: float
     _theta_target: float
+    _load: tuple[float, float, float]
 
     def __init__(
-        self, config: StageConfig | None = None, max_depth: float = math.inf, max_orientation: float = math.inf
+        self, config: StageConfig | None = None, max_depth: float = math.inf, max_orientation: float = math.inf,
+        yaw_refusal: str | None = None,
     ) -> None:
         self._config = (config or StageConfig()).validated()
         self._model_max_depth = max_depth
         self._model_max_orientation = max_orientation
+        self._yaw_refusal = yaw_refusal
+        c = self._config
+        self.plate = Plate(c.plate_mass, c.plate_yaw_inertia, c.plate_damping, c.plate_yaw_damping)
         self.reset()
 
     # ------------------------------------------------------------------ configuration
@@ -199,11 +295,12 @@ class Stage:
         config: StageConfig | None = None,
         max_depth: float | None = None,
         max_orientation: float | None = None,
+        yaw_refusal: str | None = "",
     ) -> None:
         """New limits or gains (and/or a new fingertip depth limit); the motion state is kept.
 
         Targets that the new limits no longer admit are pulled inside them, so the stage moves back
-        within its travel at its (new) speed limits rather than jumping.
+        within its travel at its (new) speed limits rather than jumping. ``yaw_refusal`` "" keeps it.
         """
         if config is not None:
             self._config = config.validated()
@@ -211,28 +308,50 @@ class Stage:
             self._model_max_depth = max_depth
         if max_orientation is not None:
             self._model_max_orientation = max_orientation
+        if yaw_refusal != "":
+            self._yaw_refusal = yaw_refusal
         c = self._config
         self._depth_target = min(max(self._depth_target, c.depth_min), self.depth_limit)
         self._force_target = min(self._force_target, c.max_normal_force)
         self._velocity_target = min(max(self._velocity_target, -c.max_speed_x), c.max_speed_x)
+        self._velocity_y_target = min(max(self._velocity_y_target, -c.max_speed_y), c.max_speed_y)
+        yaw_rate_max = 0.0 if self._yaw_refusal else c.max_yaw_rate
+        self._yaw_rate_target = min(max(self._yaw_rate_target, -yaw_rate_max), yaw_rate_max)
         self._theta_target = min(max(self._theta_target, -self.orientation_limit), self.orientation_limit)
+        lx, ly, lt = self._load
+        t_max = 0.0 if self._yaw_refusal else c.max_load_torque
+        self._load = (_clip(lx, c.max_load), _clip(ly, c.max_load), _clip(lt, t_max))
+        plate = self.plate
+        plate.mass, plate.yaw_inertia = c.plate_mass, c.plate_yaw_inertia
+        plate.damping, plate.yaw_damping = c.plate_damping, c.plate_yaw_damping
 
     def reset(self) -> None:
-        """Back to the start: depth 0, at rest, position control, every target zero."""
+        """Back to the start: depth 0, at rest, position control, velocity mode, every target zero."""
         self._mode = DepthMode.POSITION
+        self._planar_mode = PlanarMode.VELOCITY
         self._z = 0.0
         self._vz = 0.0
         self._x = 0.0
         self._vx = 0.0
+        self._y = 0.0
+        self._vy = 0.0
+        self._yaw = 0.0
+        self._yaw_rate = 0.0
         self._theta = 0.0
         self._omega = 0.0
         self._depth_target = 0.0
         self._force_target = 0.0
         self._velocity_target = 0.0
+        self._velocity_y_target = 0.0
+        self._yaw_rate_target = 0.0
         self._theta_target = 0.0
+        self._load = (0.0, 0.0, 0.0)
         self._integral = 0.0
         self._last_force: float | None = None
         self._force_saturated = False
+        self._plate_moved = False  # the plate has left the origin: the model's input needs the relative pose
+        self.planar_limit = ""  # which limit held the plate in the last step ("" if none)
+        self.plate.reset()
 
     # ------------------------------------------------------------------ commands
     def limits(self, kind: str) -> tuple[float, float, str]:
@@ -248,6 +367,16 @@ class Stage:
         if kind == "orientation":
             what = "fingertip max orientation" if self._model_max_orientation < c.theta_max else "stage.theta_max"
             return -self.orientation_limit, self.orientation_limit, what
+        if kind == "velocity_y":
+            return -c.max_speed_y, c.max_speed_y, "stage.max_speed_y"
+        if kind in ("load_x", "load_y"):
+            return -c.max_load, c.max_load, "stage.max_load"
+        if kind in ("yaw_rate", "load_torque"):
+            if self._yaw_refusal:
+                return 0.0, 0.0, self._yaw_refusal
+            if kind == "yaw_rate":
+                return -c.max_yaw_rate, c.max_yaw_rate, "stage.max_yaw_rate"
+            return -c.max_load_torque, c.max_load_torque, "stage.max_load_torque"
         raise CommandError(f"unknown stage command {kind!r}: must be one of {', '.join(COMMAND_KINDS)}")
 
     def check(self, kind: str, value: float) -> float:
@@ -278,16 +407,38 @@ class Stage:
                 self._last_force = None
             self._mode = DepthMode.FORCE
             self._force_target = v
-        elif kind == "velocity":
-            self._velocity_target = v
+        elif kind in VELOCITY_KINDS:
+            if self._planar_mode == PlanarMode.LOAD:  # the rig clamps the plate where it is
+                self._planar_mode = PlanarMode.VELOCITY
+                self.plate.stop()
+                self._load = (0.0, 0.0, 0.0)
+                self.planar_limit = ""
+            if kind == "velocity":
+                self._velocity_target = v
+            elif kind == "velocity_y":
+                self._velocity_y_target = v
+            else:
+                self._yaw_rate_target = v
+        elif kind in LOAD_KINDS:
+            if self._planar_mode == PlanarMode.VELOCITY:  # the stage holds still, the plate is let go
+                self._planar_mode = PlanarMode.LOAD
+                self._velocity_target = self._velocity_y_target = self._yaw_rate_target = 0.0
+                self._load = (0.0, 0.0, 0.0)
+            i = LOAD_KINDS.index(kind)
+            load = list(self._load)
+            load[i] = v
+            self._load = (load[0], load[1], load[2])
         else:
             self._theta_target = v
 
     # ------------------------------------------------------------------ motion
-    def step(self, dt: float, normal_force: float = 0.0) -> StageInput:
+    def step(
+        self, dt: float, normal_force: float = 0.0, contact: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ) -> StageInput:
         """Advance the stage by ``dt`` [s]; ``normal_force`` [N] is the force the PID holds in force control.
 
-        The caller passes the normal force of the previous model step (plate on fingertip, > 0 pressed).
+        The caller passes the normal force and ``contact`` = (Fx, Fy, Tz) of the previous model step (plate on
+        fingertip, plate frame, torque about the fingertip's axis): load mode moves the plate with them.
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise CommandError(f"dt = {dt!r} s must be > 0 and finite")
@@ -314,11 +465,52 @@ class Stage:
         v_des = _brake_at_limits(self._x, self._velocity_target, -c.travel_x, c.travel_x, c.max_accel_x, dt)
         self._x, self._vx = _track(self._x, self._vx, v_des, c.max_accel_x, dt)
         self._x, self._vx = _hard_stop(self._x, self._vx, -c.travel_x, c.travel_x)
+        if self._vy or self._velocity_y_target or self._y:
+            v_des = _brake_at_limits(self._y, self._velocity_y_target, -c.travel_y, c.travel_y, c.max_accel_y, dt)
+            self._y, self._vy = _track(self._y, self._vy, v_des, c.max_accel_y, dt)
+            self._y, self._vy = _hard_stop(self._y, self._vy, -c.travel_y, c.travel_y)
+        if self._yaw_rate or self._yaw_rate_target or self._yaw:
+            v_des = _brake_at_limits(self._yaw, self._yaw_rate_target, -c.yaw_travel, c.yaw_travel, c.max_yaw_accel, dt)
+            self._yaw, self._yaw_rate = _track(self._yaw, self._yaw_rate, v_des, c.max_yaw_accel, dt)
+            self._yaw, self._yaw_rate = _hard_stop(self._yaw, self._yaw_rate, -c.yaw_travel, c.yaw_travel)
+        if self._planar_mode == PlanarMode.LOAD:
+            self._move_plate(dt, contact)
 
         self._theta, self._omega = _approach(
             self._theta, self._omega, self._theta_target, c.max_angular_speed, c.max_angular_accel, dt
         )
         return self.input
+
+    def _move_plate(self, dt: float, contact: tuple[float, float, float]) -> None:
+        """Load mode: the free plate moves under the load and the contact, within the planar axes' limits."""
+        c, plate = self._config, self.plate
+        ax, ay = world_to_plate(self._x - plate.x, self._y - plate.y, plate.yaw)
+        fx, fy, tz = (v if math.isfinite(v) else 0.0 for v in contact)
+        yaw_free = self._yaw_refusal is None
+        plate.step(dt, self._load, (fx, fy, tz if yaw_free else 0.0), (ax, ay))
+        if not yaw_free:  # a tier without yaw holds the plate's yaw (no torque can act on the contact)
+            plate.yaw, plate.wz = 0.0, 0.0
+        self._plate_moved = True
+        held = []
+        # the fingertip's travel relative to the plate and its speed over it are the axes' own limits
+        for axis, travel, speed in (("x", c.travel_x, c.max_speed_x), ("y", c.travel_y, c.max_speed_y),
+                                    ("yaw", c.yaw_travel, c.max_yaw_rate)):
+            pos, vel = _PLATE_AXES[axis]
+            stage_pos = getattr(self, _STAGE_AXES[axis])
+            p, v = getattr(plate, pos), getattr(plate, vel)
+            if abs(v) > speed:
+                v = math.copysign(speed, v)
+                held.append(f"{axis} speed {speed:g} (stage.{_SPEED_NAMES[axis]})")
+            if abs(p - stage_pos) > travel:
+                p, v = stage_pos + math.copysign(travel, p - stage_pos), 0.0
+                held.append(f"{axis} travel {travel:g} (stage.{_TRAVEL_NAMES[axis]})")
+            setattr(plate, pos, p)
+            setattr(plate, vel, v)
+        self.planar_limit = ", ".join(held)
+
+    @property
+    def planar_mode(self) -> PlanarMode:
+        return self._planar_mode
 
     @property
     def force_saturated(self) -> bool:
@@ -328,11 +520,20 @@ class Stage:
 
     @property
     def input(self) -> StageInput:
-        """The current kinematic state as the contact model takes it."""
-        return StageInput(depth=self._z, x=self._x, y=0.0, vx=self._vx, vy=0.0, theta=self._theta)
+        """The fingertip's pose relative to the plate, in the plate's frame, as the contact model takes it."""
+        if not self._plate_moved:
+            return StageInput(depth=self._z, x=self._x, y=self._y, vx=self._vx, vy=self._vy, theta=self._theta,
+                              psi=self._yaw, omega=self._yaw_rate)
+        plate = self.plate
+        x, y = world_to_plate(self._x - plate.x, self._y - plate.y, plate.yaw)
+        vx, vy = world_to_plate(self._vx - plate.vx, self._vy - plate.vy, plate.yaw)
+        # the plate frame turns at wz under the axis: d/dt R(-yaw) d = R(-yaw) d' - wz J R(-yaw) d
+        return StageInput(depth=self._z, x=x, y=y, vx=vx + plate.wz * y, vy=vy - plate.wz * x, theta=self._theta,
+                          psi=self._yaw - plate.yaw, omega=self._yaw_rate - plate.wz)
 
     @property
     def state(self) -> StageState:
+        plate = self.plate
         return StageState(
             mode=self._mode,
             depth=self._z,
@@ -345,4 +546,28 @@ class Stage:
             force_target=self._force_target,
             velocity_target=self._velocity_target,
             theta_target=self._theta_target,
+            planar_mode=self._planar_mode,
+            y=self._y,
+            vy=self._vy,
+            yaw=self._yaw,
+            yaw_rate=self._yaw_rate,
+            velocity_y_target=self._velocity_y_target,
+            yaw_rate_target=self._yaw_rate_target,
+            load=self._load,
+            plate_x=plate.x,
+            plate_y=plate.y,
+            plate_yaw=plate.yaw,
+            plate_vx=plate.vx,
+            plate_vy=plate.vy,
+            plate_yaw_rate=plate.wz,
         )
+
+
+_PLATE_AXES = {"x": ("x", "vx"), "y": ("y", "vy"), "yaw": ("yaw", "wz")}
+_STAGE_AXES = {"x": "_x", "y": "_y", "yaw": "_yaw"}
+_SPEED_NAMES = {"x": "max_speed_x", "y": "max_speed_y", "yaw": "max_yaw_rate"}
+_TRAVEL_NAMES = {"x": "travel_x", "y": "travel_y", "yaw": "yaw_travel"}
+
+
+def _clip(v: float, limit: float) -> float:
+    return min(max(v, -limit), limit)

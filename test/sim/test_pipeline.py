@@ -95,21 +95,28 @@ class FakeModel:
     def __init__(self, config: FingertipConfig, nan_at: int = -1, limit: float | None = None) -> None:
         self.n = 0
         self.nan_at = nan_at
+        self.fired = False  # once: the fault's reset restarts the count
         self.limit = limit
 
     def step(self, stage: StageInput, dt: float) -> ContactState:
         self.n += 1
-        fz = math.nan if self.n == self.nan_at else 200.0 * max(stage.depth, 0.0)
+        fire = self.n == self.nan_at and not self.fired
+        self.fired |= fire
+        fz = math.nan if fire else 200.0 * max(stage.depth, 0.0)
         return ContactState(
             force=np.array([0.0, 0.0, fz]), moment=np.zeros(3), contact_area=1e-6, stick_ratio=1.0,
             phase=Phase.STICK, n_contact=1,
         )
 
     def reset(self) -> None:
-        pass
+        self.n = 0  # counts the session's steps: the build's warm-up and stiffness probe end with a reset
 
     def max_stable_dt(self) -> float | None:
         return self.limit
+
+    @property
+    def yaw_refusal(self) -> str | None:
+        return "a fake model has no yaw"
 
     @property
     def max_depth(self) -> float:
@@ -121,7 +128,7 @@ class FakeModel:
 
 
 def test_a_non_finite_step_is_a_fault_and_the_session_goes_on() -> None:
-    pipe = Pipeline(configs(wrench_rate=1000), model_factory=lambda c: FakeModel(c, nan_at=3 + 5))  # after warm-up
+    pipe = Pipeline(configs(wrench_rate=1000), model_factory=lambda c: FakeModel(c, nan_at=5))  # after the build's reset
     pipe.command("depth", 1e-3)
     faults = []
     for _ in range(10):

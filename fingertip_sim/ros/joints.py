@@ -1,0 +1,64 @@
+# rclpy's public API is only partly annotated; its untyped calls are fine here.
+# mypy: disable-error-code="no-untyped-call"
+"""``~/joint_states``: the stage's axes and the held plate as a robot's joints (``sensor_msgs/JointState``).
+
+One joint per axis, named ``JOINT_NAMES``: the stage's depth, x, y and yaw (about the plate normal), the
+finger's roll (the orientation command), and the plate's x, y and yaw in the world (rig) frame, which move
+only in load mode. Position [m or rad], velocity [m/s or rad/s] and effort: on the stage's axes the force or
+torque the contact puts on that axis (plate on fingertip, ``ContactState``: Fz, Fx, Fy, Tz about the
+fingertip's axis, and the moment about the loadcell origin's y axis for the roll), on the plate's the
+commanded load. Published on wrench steps, at most every ``1 / joint_state_rate`` of simulated time and
+stamped like the wrench; written to a running recording.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+
+from fingertip_sim.model.state import ContactState
+from fingertip_sim.sim.stage import StageState
+
+TOPIC = "~/joint_states"
+JOINT_NAMES = ("stage_depth", "stage_x", "stage_y", "stage_yaw", "finger_roll", "plate_x", "plate_y", "plate_yaw")
+
+
+def joint_values(stage: StageState, contact: ContactState) -> tuple[list[float], list[float], list[float]]:
+    """(position, velocity, effort) in ``JOINT_NAMES`` order."""
+    f, m = contact.force, contact.moment
+    position = [stage.depth, stage.x, stage.y, stage.yaw, stage.theta, stage.plate_x, stage.plate_y, stage.plate_yaw]
+    velocity = [stage.vz, stage.vx, stage.vy, stage.yaw_rate, stage.omega, stage.plate_vx, stage.plate_vy,
+                stage.plate_yaw_rate]
+    effort = [float(f[2]), float(f[0]), float(f[1]), float(m[2]), float(m[1]), *stage.load]
+    return position, velocity, effort
+
+
+class JointStatePublisher:
+    """Publishes ``~/joint_states`` from the physics thread (see the module docstring)."""
+
+    def __init__(self, node: Node) -> None:
+        self.publisher = node.create_publisher(JointState, TOPIC, QoSProfile(depth=10))
+        self._topic = node.resolve_topic_name(TOPIC)
+        self._next_ns = 0
+
+    def on_wrench_step(self, sim_ns: int, stamp_ns: int, rate: int, stage: StageState, contact: ContactState,
+                       recorder: Any) -> None:
+        """Publish (and record) the joint states if they are due at this wrench step."""
+        if sim_ns < self._next_ns:
+            return
+        period = round(1e9 / rate)
+        self._next_ns += period
+        if self._next_ns <= sim_ns:  # a rate change or a long gap: the next one a period from now, no burst
+            self._next_ns = sim_ns + period
+        msg = JointState(name=list(JOINT_NAMES))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.position, msg.velocity, msg.effort = joint_values(stage, contact)
+        self.publisher.publish(msg)
+        if recorder is not None:
+            recorder.write(self._topic, msg, stamp_ns)
+
+    def reset(self) -> None:
+        self._next_ns = 0
