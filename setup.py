@@ -33,6 +33,7 @@ setup(
         "console_scripts": [
             "fingertip_node = fingertip_sim.ros.lifecycle:run_node",  # signals first, then the heavy imports
             "fingertip_replay = fingertip_sim.ros.replay:main",
+            "grasp_controller = fingertip_sim.ros.grasp_controller:main",
             "fingertip-sim = fingertip_sim.cli:main",
         ],
     },

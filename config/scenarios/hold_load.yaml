@@ -6,5 +6,4 @@ duration: 4.0          # s (simulated)
 timeline:
   - {t: 0.0, depth: 1.0e-3}                        # m
   - {t: 0.5, normal_force: 1.0}                    # N
-  - {t: 1.2, load: {x: 0.25}}                      # N: load mode, in two steps to ring less
-  - {t: 1.4, load: {x: 0.5}}                       # N
+  - {t: 1.2, load: {x: 0.5}, ramp: 0.5}            # N: load mode, ramped so that it rings less

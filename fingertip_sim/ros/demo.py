@@ -46,8 +46,9 @@ PACKAGE, EXECUTABLE, NODE_NAME = "fingertip_sim", "fingertip_node", "fingertip_n
 DEMO_TIER = "surface"
 
 
-def node_executable() -> str:
-    """The node's executable as ``ros2 run`` finds it (ament index prefix + lib/PACKAGE/EXE)."""
+def node_executable(name: str = EXECUTABLE) -> str:
+    """The package's executable ``name`` (the node's by default) as ``ros2 run`` finds it (ament index prefix +
+    lib/PACKAGE/EXE)."""
     if sys.prefix not in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
         # the ROS wheels live under the venv prefix, which they do not put on the index themselves
         old = os.environ.get("AMENT_PREFIX_PATH")
@@ -58,7 +59,7 @@ def node_executable() -> str:
         raise SystemExit(
             f"{PACKAGE} is not on the ament index ({e}); build it first: `. scripts/env.sh` runs colcon build"
         ) from e
-    exe = os.path.join(prefix, "lib", PACKAGE, EXECUTABLE)
+    exe = os.path.join(prefix, "lib", PACKAGE, name)
     if not os.access(exe, os.X_OK):
         raise SystemExit(f"{exe} is missing or not executable; rebuild with `. scripts/env.sh`")
     return exe

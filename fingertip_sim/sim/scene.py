@@ -21,6 +21,12 @@ fields are zero, as in their messages::
       - {t: 1.0, twist: {x: 3.0e-3, y: 3.0e-3, yaw: 0.0}}   # m/s, m/s, rad/s: velocity mode
       - {t: 1.0, load: {x: 0.4, y: 0.0, torque: 0.0}}      # N (world frame), N, N m: load mode (a held plate)
 
+An entry with ``ramp: T`` [s] ramps its commands linearly from their previous values (zero at first) to the
+given ones over T seconds, in steps of ``RAMP_STEP``, the last at t + T: a load that rises instead of
+jumping::
+
+      - {t: 1.2, load: {x: 1.5}, ramp: 2.6}             # 0 -> 1.5 N over 2.6 s
+
 Commands are targets for the stage, which reaches them within its limits. Several commands at the same
 time are applied in file order (a mapping's fields in the order x, y, yaw / torque).
 
@@ -49,6 +55,7 @@ PLANAR_KEYS: dict[str, tuple[tuple[str, str], ...]] = {
     "load": tuple(zip(("x", "y", "torque"), LOAD_KINDS, strict=True)),
 }
 SCENE_KEYS = (*COMMAND_KINDS, *PLANAR_KEYS)
+RAMP_STEP = 0.01  # s between the commands of a ramp
 
 DEFAULT_SCENE = "press_slide"
 _PACKAGE = "fingertip_sim"
@@ -110,6 +117,7 @@ def parse_scene(data: Any, name: str = "scene") -> Scene:
         raise SceneError(f"scene {name!r}: timeline must be a list of {{t: ..., <command>: ...}}")
     events: list[SceneEvent] = []
     last_t = 0.0
+    previous: dict[str, float] = {}  # the last value of each kind, where a ramp starts
     for i, entry in enumerate(timeline):
         where = f"scene {name!r}, timeline[{i}]"
         if not isinstance(entry, Mapping) or "t" not in entry:
@@ -120,17 +128,34 @@ def parse_scene(data: Any, name: str = "scene") -> Scene:
         if t > duration:
             raise SceneError(f"{where}: t = {t:g} s is after the duration {duration:g} s")
         last_t = t
-        kinds = [k for k in entry if k != "t"]
+        ramp = _number(entry["ramp"], f"{where}.ramp", "s") if "ramp" in entry else 0.0
+        if ramp < 0.0 or t + ramp > duration:
+            raise SceneError(f"{where}: ramp = {ramp:g} s must be >= 0 and end by the duration {duration:g} s")
+        kinds = [k for k in entry if k not in ("t", "ramp")]
         if not kinds:
             raise SceneError(f"{where}: no command (one of {', '.join(SCENE_KEYS)})")
+        entry_events: list[SceneEvent] = []
         for k in kinds:
             if k in PLANAR_KEYS:
-                events.extend(_planar_events(entry[k], t, k, where))
+                entry_events.extend(_planar_events(entry[k], t, k, where))
                 continue
             if k not in COMMAND_KINDS:
                 raise SceneError(f"{where}: unknown command {k!r}, must be one of {', '.join(SCENE_KEYS)}")
-            events.append(SceneEvent(t, k, _number(entry[k], f"{where}.{k}", COMMAND_UNITS[k])))
+            entry_events.append(SceneEvent(t, k, _number(entry[k], f"{where}.{k}", COMMAND_UNITS[k])))
+        for ev in entry_events:
+            events.extend(_ramped(ev, previous.get(ev.kind, 0.0), ramp))
+            previous[ev.kind] = ev.value
+    events.sort(key=lambda ev: ev.t)  # stable: a ramp's steps fall between later entries, in file order at ties
     return Scene(name=name, description=str(data.get("description", "")), duration=duration, events=tuple(events))
+
+
+def _ramped(event: SceneEvent, start: float, ramp: float) -> list[SceneEvent]:
+    """``event`` reached linearly from ``start`` over ``ramp`` seconds in RAMP_STEP steps (itself if no ramp)."""
+    n = math.ceil(ramp / RAMP_STEP - 1e-9)
+    if n <= 0 or start == event.value:
+        return [event]
+    return [SceneEvent(event.t + ramp * j / n, event.kind, start + (event.value - start) * j / n)
+            for j in range(1, n + 1)]
 
 
 def _planar_events(value: Any, t: float, key: str, where: str) -> list[SceneEvent]:

@@ -148,7 +148,7 @@ class StageConfig:
         low=1.0e-7, high=100.0,
     )
     plate_damping: float = spec(
-        0.5, unit="N s/m", description="viscous damping of the plate's slide (load mode)", low=0.0, high=1.0e4
+        2.0, unit="N s/m", description="viscous damping of the plate's slide (load mode)", low=0.0, high=1.0e4
     )
     plate_yaw_damping: float = spec(
         1.0e-4, unit="N m s/rad", description="viscous damping of the plate's yaw (load mode)", low=0.0, high=100.0
