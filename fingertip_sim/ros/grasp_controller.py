@@ -26,11 +26,12 @@ import sys
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.utilities import try_shutdown
 from std_msgs.msg import Float32, Float64
 
 _PARAMETERS: dict[str, tuple[Any, str]] = {
@@ -108,7 +109,7 @@ def main(args: list[str] | None = None) -> int:
         node = GraspController()
     except ValueError as e:
         print(f"grasp_controller: {e}", file=sys.stderr)
-        rclpy.try_shutdown()
+        try_shutdown()
         return 2
     try:
         rclpy.spin(node)
@@ -116,7 +117,7 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0
 
 

@@ -21,7 +21,6 @@ from fingertip_sim.model.state import Phase
 from fingertip_sim.ros.demo import node_executable
 from fingertip_sim.ros.joints import JOINT_NAMES
 
-
 Ros = NodeProcess = Any  # conftest.Ros, conftest.NodeProcess
 E2E_TIER = "bundle"  # as conftest.E2E_TIER
 SCENE_S = 6.0

@@ -128,7 +128,7 @@ class FakeModel:
 
 
 def test_a_non_finite_step_is_a_fault_and_the_session_goes_on() -> None:
-    pipe = Pipeline(configs(wrench_rate=1000), model_factory=lambda c: FakeModel(c, nan_at=5))  # after the build's reset
+    pipe = Pipeline(configs(wrench_rate=1000), model_factory=lambda c: FakeModel(c, nan_at=5))  # after the reset
     pipe.command("depth", 1e-3)
     faults = []
     for _ in range(10):
