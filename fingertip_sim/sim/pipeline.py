@@ -223,7 +223,7 @@ class Pipeline:
         force = self.state.force
         stage_in = self.stage.step(dt, float(force[2]), (float(force[0]), float(force[1]), self.state.torque_z))
         self.notice = "" if was_saturated or not self.stage.force_saturated else self._saturation_notice()
-        if self.stage.planar_limit and not was_held:
+        if self.stage.planar_limit and self.stage.planar_limit != was_held:  # once per change of what holds it
             self.notice = f"the held plate reached a limit of the planar axes: {self.stage.planar_limit}"
         t_after = (self.sim_ns + self.period_ns) * 1e-9
         try:

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Twist, Vector3, Wrench, WrenchStamped
 from mcap.reader import make_reader
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
@@ -44,6 +44,7 @@ from std_srvs.srv import SetBool, Trigger
 from fingertip_sim.commands.resimulate import resimulate
 from fingertip_sim.recording import BagReader
 from fingertip_sim.ros.demo import node_executable
+from fingertip_sim.ros.joints import JOINT_NAMES
 from fingertip_sim.studies.session_plots import plot_session
 
 pytestmark = pytest.mark.ros
@@ -107,6 +108,12 @@ def session(ros: Ros, start_module_node: Any, tmp_path_factory: pytest.TempPathF
     proc = start_module_node(params, tmp, name=REC.strip("/"))
     live.wait_sim(0.8)
     assert ros.call(Trigger, f"{REC}/tare", Trigger.Request()).success
+    twist = ros.node.create_publisher(Twist, f"{REC}/cmd/twist", 10)
+    load = ros.node.create_publisher(Wrench, f"{REC}/cmd/load", 10)
+    # an oblique slide, then a load on the freed plate: the planar commands go through the bag and resimulate too
+    twist.publish(Twist(linear=Vector3(x=3e-3, y=2e-3)))
+    live.wait_sim(0.95)
+    load.publish(Wrench(force=Vector3(x=0.3, y=0.1)))
     live.wait_sim(1.1)
     set_parameter(ros, REC, "loadcell.noise_fz", 0.05)
     live.wait_sim(1.5)
@@ -190,6 +197,12 @@ def test_bag_matches_what_subscribers_received(session: dict[str, Any]) -> None:
     commands = [(m.name[0], m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) for _, m in got[f"{REC}/command_log"]]
     names = [n for n, _ in commands]
     assert names[:3] == ["depth", "normal_force", "velocity"] and {"tare", "parameters", "reset"} <= set(names)
+    planar = ["velocity", "velocity_y", "yaw_rate", "load_x", "load_y", "load_torque"]
+    assert names[names.index("tare") + 1:][:6] == planar
+    joints = got[f"{REC}/joint_states"]
+    assert abs(len(joints) - SECONDS * 100) <= 1 and list(joints[0][1].name) == list(JOINT_NAMES)  # 100 Hz
+    plate_y = JOINT_NAMES.index("plate_y")
+    assert max(m.position[plate_y] for _, m in joints) > 0.0  # the load moved the plate
 
 
 class Listener:

@@ -1,0 +1,227 @@
+"""The planar axes of the stage (issue 16): twist in velocity mode, a free plate under a load in load mode.
+
+Load mode on the default hemisphere (1 N grip, mu N = 0.8 N): below the friction limit the plate creeps and
+stops with part of the contact stuck; above it the plate slides faster and faster; the load's work always
+covers the plate's kinetic and the fingertip's elastic energy. Bad input is refused naming value and limit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fingertip_sim.model.config import FingertipConfig
+from fingertip_sim.model.params import ConfigError
+from fingertip_sim.model.state import ContactState, Phase
+from fingertip_sim.sim.command_intake import CommandIntake
+from fingertip_sim.sim.loadcell import LoadcellConfig
+from fingertip_sim.sim.pipeline import Pipeline
+from fingertip_sim.sim.scene import RAMP_STEP, SceneError, parse_scene
+from fingertip_sim.sim.stage import CommandError, PlanarMode, Stage, StageConfig
+
+SPACING = 0.5e-3  # a coarse bundle: the stage's behaviour, not the mesh, is under test
+
+
+def pipeline(stage: StageConfig | None = None, tier: str = "bundle", **model: Any) -> Pipeline:
+    return Pipeline({
+        "": SimpleNamespace(rate=1000, wrench_rate=1000, cloud_rate=100),
+        "model.": FingertipConfig(tier=tier, node_spacing=SPACING, **model).validated(),
+        "stage.": stage or StageConfig(),
+        "loadcell.": LoadcellConfig(),
+    })
+
+
+def grip(pipe: Pipeline, force: float = 1.0) -> ContactState:
+    pipe.command("normal_force", force)
+    for _ in range(1500):
+        state = pipe.step()
+    assert state.force[2] == pytest.approx(force, rel=1e-3)
+    return state
+
+
+def run(pipe: Pipeline, seconds: float) -> list[tuple[ContactState, Any]]:
+    out = []
+    for _ in range(round(seconds / pipe.dt)):
+        state = pipe.step()
+        assert not pipe.fault, pipe.fault
+        out.append((state, pipe.stage.state))
+    return out
+
+
+def ramp_load(pipe: Pipeline, kind: str, value: float, seconds: float) -> list[tuple[ContactState, Any]]:
+    out = []
+    n = round(seconds / 0.01)
+    for j in range(1, n + 1):
+        pipe.command(kind, value * j / n)
+        out += run(pipe, 0.01)
+    return out
+
+
+@pytest.mark.parametrize(("kind", "axis"), [("load_x", 0), ("load_y", 1)])
+def test_a_load_below_the_limit_creeps_and_stops(kind: str, axis: int) -> None:
+    pipe = pipeline()
+    grip(pipe)
+    ramp_load(pipe, kind, 0.5, 0.5)
+    assert pipe.stage.planar_mode == PlanarMode.LOAD
+    settled = run(pipe, 2.5)
+    state, stage = settled[-1]
+    plate = (stage.plate_x, stage.plate_y)
+    speed = math.hypot(stage.plate_vx, stage.plate_vy)
+    assert speed < 1e-5, f"the plate still moves at {speed:g} m/s"
+    assert 0.0 < plate[axis] < 5e-3 and abs(plate[1 - axis]) < 1e-9, plate
+    assert state.force[axis] == pytest.approx(0.5, rel=1e-3)  # the contact holds the load
+    assert state.stick_ratio > 0.0 and state.phase != Phase.GROSS_SLIP
+    assert not pipe.stage.planar_limit
+
+
+def test_a_load_above_the_limit_slides_faster_and_faster() -> None:
+    pipe = pipeline(dataclasses.replace(StageConfig(), plate_mass=2.0))  # under the speed limit for 0.2 s
+    grip(pipe)
+    pipe.command("load_x", 1.2)
+    out = run(pipe, 0.2)
+    speeds = [st.plate_vx for _, st in out]
+    assert out[-1][0].phase == Phase.GROSS_SLIP
+    assert speeds[-1] > speeds[len(speeds) // 2] > speeds[len(speeds) // 4] > 0.0
+    # friction at gross slip: the mu N of the tier, the rest accelerates the plate
+    assert abs(out[-1][0].force[0]) < 1.2
+
+
+def test_the_load_never_creates_energy() -> None:
+    """Depth held by position: the load's work on the plate covers kinetic + elastic energy, step by step."""
+    pipe = pipeline()
+    pipe.command("depth", 1e-3)
+    prev_state = run(pipe, 1.0)[-1][0]
+    energy0 = prev_state.elastic_energy
+    work = 0.0
+    x_prev = 0.0
+    for value in (0.3, 0.9, -0.9, 0.2):  # below, above (slides), reversed, held
+        pipe.command("load_x", value)
+        for state, st in run(pipe, 0.25):
+            work += value * (st.plate_x - x_prev)
+            x_prev = st.plate_x
+            energy = 0.5 * pipe.stage.config.plate_mass * st.plate_vx**2 + state.elastic_energy - energy0
+            assert energy <= work + 1e-6 * abs(work) + 1e-9, (value, energy, work)
+
+
+def test_a_slide_along_any_direction_gives_the_same_friction() -> None:
+    """Velocity mode: the oblique twist's friction is the x slide's, rotated (the bundle is axisymmetric)."""
+    forces = {}
+    for angle in (0.0, math.radians(45.0), math.radians(120.0)):
+        pipe = pipeline()
+        grip(pipe)
+        pipe.command("velocity", 5e-3 * math.cos(angle))
+        pipe.command("velocity_y", 5e-3 * math.sin(angle))
+        out = run(pipe, 0.5)
+        forces[angle] = np.array([s.force[:2] for s, _ in out])
+    ref = forces[0.0]
+    for angle, f in forces.items():
+        c, s = math.cos(angle), math.sin(angle)
+        along = f[:, 0] * c + f[:, 1] * s
+        across = -f[:, 0] * s + f[:, 1] * c
+        scale = float(np.abs(ref[:, 0]).max())
+        assert np.abs(along - ref[:, 0]).max() < 2e-2 * scale, angle  # mesh anisotropy of the coarse bundle
+        assert np.abs(across).max() < 2e-2 * scale, angle
+
+
+def test_switching_modes_clamps_and_frees_the_plate() -> None:
+    pipe = pipeline()
+    grip(pipe)
+    pipe.command("velocity", 2e-3)
+    run(pipe, 0.2)
+    pipe.command("load_y", 0.2)  # load mode: the stage brakes, the other load components are zero
+    st = pipe.stage.state
+    assert st.planar_mode == PlanarMode.LOAD and st.velocity_target == 0.0 and st.load == (0.0, 0.2, 0.0)
+    run(pipe, 0.5)
+    assert pipe.stage.state.vx == 0.0 and pipe.stage.state.plate_y > 0.0
+    pipe.command("velocity", 0.0)  # velocity mode: the plate is clamped where it is
+    held = pipe.stage.state.plate_y
+    run(pipe, 0.2)
+    st = pipe.stage.state
+    assert st.planar_mode == PlanarMode.VELOCITY and st.plate_y == held and st.plate_vy == 0.0 and st.load == (0, 0, 0)
+    pipe.reset()
+    assert pipe.stage.state.plate_y == 0.0 and pipe.stage.planar_mode == PlanarMode.VELOCITY
+
+
+def test_the_plate_stops_at_the_travel_and_says_so() -> None:
+    pipe = pipeline(dataclasses.replace(StageConfig(), travel_x=2e-3))
+    grip(pipe)
+    pipe.command("load_x", 2.0)
+    notices = []
+    for _ in range(500):
+        pipe.step()
+        if pipe.notice:
+            notices.append(pipe.notice)
+    assert pipe.stage.state.plate_x == pytest.approx(2e-3) and pipe.stage.state.plate_vx == 0.0
+    # said as each limit takes hold: the speed limit first, then the travel
+    assert 1 <= len(notices) <= 3 and "travel_x" in notices[-1], notices
+
+
+@pytest.mark.parametrize(("kind", "value", "words"), [
+    ("load_x", math.nan, ["load_x", "nan", "50"]),
+    ("load_y", 60.0, ["load_y = 60", "stage.max_load"]),
+    ("load_torque", -2.0, ["load_torque = -2", "stage.max_load_torque"]),
+    ("velocity_y", 0.1, ["velocity_y = 0.1", "stage.max_speed_y"]),
+    ("yaw_rate", math.inf, ["yaw_rate", "inf"]),
+])
+def test_bad_planar_commands_are_refused_by_name(kind: str, value: float, words: list[str]) -> None:
+    stage = Stage()
+    with pytest.raises(CommandError) as e:
+        stage.command(kind, value)
+    for w in words:
+        assert w in str(e.value)
+    assert stage.planar_mode == PlanarMode.VELOCITY and stage.state.load == (0.0, 0.0, 0.0)
+
+
+def test_a_tier_without_yaw_refuses_a_twist_and_a_torque_naming_why() -> None:
+    stage = Stage(yaw_refusal="tier 'x' does not model yaw")
+    for kind in ("yaw_rate", "load_torque"):
+        with pytest.raises(CommandError, match="does not model yaw"):
+            stage.command(kind, 0.1)
+        stage.command(kind, 0.0)
+
+
+def test_a_plate_too_light_for_the_step_is_refused_naming_both() -> None:
+    with pytest.raises(ConfigError, match=r"stage.plate_mass = 0.001 kg is below .* kg"):
+        pipeline(dataclasses.replace(StageConfig(), plate_mass=1e-3))
+    with pytest.raises(ConfigError, match=r"stage.plate_yaw_inertia = 1e-07 kg m\^2 is below"):
+        pipeline(dataclasses.replace(StageConfig(), plate_yaw_inertia=1e-7))
+    with pytest.raises(ConfigError, match="plate_mass"):
+        StageConfig(plate_mass=-1.0).validated()
+
+
+def test_a_twist_is_one_command_all_or_nothing() -> None:
+    intake = CommandIntake(Stage().check)
+    assert intake.offer_parts("twist", (1e-3, 2e-3, 0.1), 1, 1) is None
+    error = intake.offer_parts("twist", (1e-3, math.nan, 0.0), 2, 2)
+    assert error is not None and "velocity_y" in str(error)
+    assert intake.offer_parts("load", (0.1, 0.0, 0.0), 3, 3) is None
+    assert (intake.received, intake.rejected) == (3, 1)
+    due = intake.take()
+    assert [c.commands for c in due] == [
+        (("velocity", 1e-3), ("velocity_y", 2e-3), ("yaw_rate", 0.1)),
+        (("load_x", 0.1), ("load_y", 0.0), ("load_torque", 0.0)),
+    ]
+
+
+def test_scenes_take_twist_load_and_ramps() -> None:
+    scene = parse_scene({"duration": 2.0, "timeline": [
+        {"t": 0.0, "twist": {"x": 1e-3, "yaw": 0.1}},
+        {"t": 0.5, "load": {"x": 1.0}, "ramp": 0.1},
+        {"t": 0.55, "depth": 1e-3},
+    ]})
+    kinds = [(e.t, e.kind, e.value) for e in scene.events]
+    assert kinds[:3] == [(0.0, "velocity", 1e-3), (0.0, "velocity_y", 0.0), (0.0, "yaw_rate", 0.1)]
+    load_x = [(t, v) for t, k, v in kinds if k == "load_x"]
+    assert len(load_x) == round(0.1 / RAMP_STEP) and load_x[-1] == pytest.approx((0.6, 1.0))
+    assert load_x[0] == pytest.approx((0.5 + RAMP_STEP, 1.0 * RAMP_STEP / 0.1))
+    assert [t for t, _, _ in kinds] == sorted(t for t, _, _ in kinds)
+    assert ("depth" in [k for _, k, _ in kinds])
+    with pytest.raises(SceneError, match="unknown fields"):
+        parse_scene({"duration": 1.0, "timeline": [{"t": 0.0, "twist": {"z": 1.0}}]})
+    with pytest.raises(SceneError, match="ramp = 2 s"):
+        parse_scene({"duration": 1.0, "timeline": [{"t": 0.0, "load": {"x": 1.0}, "ramp": 2.0}]})
