@@ -66,7 +66,7 @@ class FramePublisher:
         if self._next_ns <= sim_ns:  # a rate change or a long gap: the next one a period from now, no burst
             self._next_ns = sim_ns + period
         self._publish_static(node_cfg.world_frame_id, node_cfg.plate_frame_id, stamp_ns, recorder)
-        loadcell = plate_to_loadcell(model_cfg, stage.depth, stage.x, stage.theta)
+        loadcell = plate_to_loadcell(model_cfg, stage.depth, stage.x, stage.theta, stage.y, stage.yaw)
         tip = loadcell_to_fingertip(model_cfg, stage.theta)
         msg = self._msg_type(transforms=[
             self._transform(node_cfg.plate_frame_id, node_cfg.frame_id, stamp_ns, loadcell),

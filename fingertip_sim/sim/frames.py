@@ -8,8 +8,10 @@ Frames (docs/node.md "Frames and signs"), SI units, right-handed, z up:
   base on its axis. The fingertip base (the round tips' base plane, the fingerpad's axis) is
   ``H(theta) - depth`` above the plate, H its height above the first-touch point (the radius of the round
   tips, the fingerpad's axis height at the stage's orientation). The sensor rides the stage's depth and
-  slide axes and does not turn with the orientation, so its axes stay parallel to the plate's: plate ->
-  loadcell is the translation (x, y, H(theta) - depth + sensor_height) with no rotation.
+  planar axes and turns with their yaw psi about the plate normal, not with the roll: plate -> loadcell is the
+  translation (x, y, H(theta) - depth + sensor_height) and the rotation psi about z. These are the stage's
+  own axes: in load mode the held plate moves under the fingertip, and its pose in this (the rig's) plate
+  frame is on ``~/joint_states`` (``plate_x``, ``plate_y``, ``plate_yaw``).
 - fingertip: origin at the fingertip base (``sensor_height`` below the loadcell origin), turned about
   the y axis (the finger's axial direction in the model, about which the orientation rolls its section)
   by the section's geometric rotation phi: theta on the round tips, atan2(b sin theta, a cos theta) on the
@@ -65,9 +67,15 @@ def section_rotation(config: FingertipConfig, theta: float) -> float:
     return float(theta)  # a round section: parametric and geometric angle agree
 
 
-def plate_to_loadcell(config: FingertipConfig, depth: float, x: float, theta: float, y: float = 0.0) -> Transform:
-    """The loadcell frame in the plate frame for the stage at ``depth``, ``x``, ``y`` [m] and ``theta`` [rad]."""
-    return Transform((float(x), float(y), base_height(config, theta) - float(depth) + float(config.sensor_height)))
+def plate_to_loadcell(
+    config: FingertipConfig, depth: float, x: float, theta: float, y: float = 0.0, yaw: float = 0.0
+) -> Transform:
+    """The loadcell frame in the plate frame for the stage at ``depth``, ``x``, ``y`` [m], roll ``theta`` and
+    ``yaw`` about the plate normal [rad] (the loadcell turns with the yaw, not with the roll)."""
+    z = base_height(config, theta) - float(depth) + float(config.sensor_height)
+    if yaw == 0.0:
+        return Transform((float(x), float(y), z))
+    return Transform((float(x), float(y), z), (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)))
 
 
 def loadcell_to_fingertip(config: FingertipConfig, theta: float) -> Transform:

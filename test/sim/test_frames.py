@@ -90,3 +90,12 @@ def test_model_moment_is_about_the_loadcell_origin() -> None:
     moment = np.cross(nodes.position - origin, forces).sum(axis=0)
     assert abs(state.force[0]) > 0.1  # the test is not trivial: friction acts below the origin
     np.testing.assert_allclose(state.moment, moment, rtol=1e-9, atol=1e-12)
+
+
+def test_the_loadcell_turns_with_the_yaw_and_moves_with_y() -> None:
+    cfg = FingertipConfig()
+    tr = plate_to_loadcell(cfg, depth=1.0e-3, x=1.0e-3, theta=0.0, y=2.0e-3, yaw=math.pi / 2)
+    assert tr.translation[:2] == (1.0e-3, 2.0e-3)
+    # a point on the loadcell's x axis lies along the plate's y after a quarter turn
+    px, py, _ = tr.apply((1.0, 0.0, 0.0))
+    assert (px - 1.0e-3, py - 2.0e-3) == pytest.approx((0.0, 1.0), abs=1e-12)
