@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Twist, Vector3, Wrench, WrenchStamped
 from rcl_interfaces.msg import Log
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import GetParameters, SetParameters
@@ -222,6 +222,28 @@ def test_bad_command_is_refused_and_node_keeps_publishing(ros: Ros, drive: Drive
     assert float(diag["gc_pause_max_ms"]) >= 0.0 and int(diag["gc_pause_max_generation"]) in (-1, 0, 1, 2)
     assert float(diag["gc_pause_total_ms"]) > 0.0
     assert float(diag["gc_start_collect_ms"]) > 0.0  # the full collection before the clock started
+
+
+def test_bad_twist_and_load_are_refused_whole(ros: Ros, drive: Driver) -> None:
+    """A twist or load with one bad component is one refused command; the node goes on and the stage did not move."""
+    drive.reset()
+    twist = ros.node.create_publisher(Twist, f"{NS}/cmd/twist", 10)
+    load = ros.node.create_publisher(Wrench, f"{NS}/cmd/load", 10)
+    try:
+        before = drive.diagnostics(since=time.monotonic())
+        twist.publish(Twist(linear=Vector3(x=1e-3, y=math.nan)))
+        refused = int(before["rejected_commands"])
+        drive.diagnostics(since=0.0, until=lambda d: int(d["rejected_commands"]) >= refused + 1)
+        load.publish(Wrench(force=Vector3(x=0.1, y=500.0)))
+        diag = drive.diagnostics(since=0.0, until=lambda d: int(d["rejected_commands"]) >= refused + 2)
+    finally:
+        ros.node.destroy_publisher(twist)
+        ros.node.destroy_publisher(load)
+    assert "load_y = 500" in diag["last_rejection"] and "stage.max_load" in diag["last_rejection"]
+    received = int(diag["commands_received"]) - int(before["commands_received"])
+    assert received == 2  # one each, not one per component
+    f = drive.forces(0.2)
+    assert len(f) > 20 and np.all(np.isfinite(f)) and np.all(np.abs(f) < 0.1)  # loadcell noise only
 
 
 def _set(ros: Ros, name: str, value: object) -> Any:
