@@ -31,9 +31,10 @@ from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.params import ConfigError, replace_validated
 from fingertip_sim.model.state import ContactState, StageInput
 from fingertip_sim.model.timeseries import TimeSeries, simulate
+from fingertip_sim.sim.plate import check_plate, contact_stiffness
 from fingertip_sim.sim.safe_yaml import YamlFileError, load_yaml_file
 from fingertip_sim.sim.scene import Scene, SceneError, ScenePlayer, load_scene, parse_scene
-from fingertip_sim.sim.stage import Stage, StageConfig
+from fingertip_sim.sim.stage import LOAD_KINDS, Stage, StageConfig
 
 FIGURES = ("friction_displacement", "hysteresis", "stick_map", "node_trajectories", "timeline")
 EXPERIMENT_KEYS = {"name", "description", "dt", "model", "snapshot_every", "figures", "runs"}
@@ -57,15 +58,17 @@ class Experiment:
 
 
 class _Fed:
-    """The model, remembering its last normal force for the stage's force control."""
+    """The model, remembering its last wrench for the stage's force control and the held plate of load mode."""
 
     def __init__(self, model: Fingertip) -> None:
         self.model = model
         self.normal_force = 0.0
+        self.planar = (0.0, 0.0, 0.0)
 
     def step(self, stage: StageInput, dt: float) -> ContactState:
         s = self.model.step(stage, dt)
         self.normal_force = s.normal_force
+        self.planar = (float(s.force[0]), float(s.force[1]), s.torque_z)
         return s
 
 
@@ -73,7 +76,7 @@ def _stage_inputs(scene: Scene, stage: Stage, fed: _Fed, dt: float, n_steps: int
     player = ScenePlayer(scene)
     for k in range(n_steps):
         player.apply(stage, k * dt)
-        yield stage.step(dt, fed.normal_force)
+        yield stage.step(dt, fed.normal_force, fed.planar)
 
 
 def run_scene(
@@ -89,8 +92,13 @@ def run_scene(
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt = {dt!r} s must be finite and > 0")
     model = Fingertip(config)
-    stage = Stage(stage_config, max_depth=model.max_depth, max_orientation=model.max_orientation)
+    stage = Stage(stage_config, max_depth=model.max_depth, max_orientation=model.max_orientation,
+                  yaw_refusal=model.yaw_refusal)
     scene.check(stage)
+    if any(ev.kind in LOAD_KINDS for ev in scene.events):  # a held plate: is it heavy enough for this dt?
+        c = stage.config
+        check_plate(c.plate_mass, c.plate_yaw_inertia,
+                    contact_stiffness(model, model.max_depth, dt, yaw=model.yaw_refusal is None), dt)
     fed = _Fed(model)
     n_steps = max(1, round(scene.duration / dt))
     return simulate(

@@ -37,7 +37,7 @@ from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState, StageInput, no_contact_state
 from fingertip_sim.sim.loadcell import Loadcell, Reading
-from fingertip_sim.sim.plate import contact_stiffness, stable_mass
+from fingertip_sim.sim.plate import check_plate, contact_stiffness
 from fingertip_sim.sim.stage import Stage, StageConfig
 
 CLOUD_FIELDS = ("x", "y", "z", "fn", "ft_x", "ft_y", "u_x", "u_y", "stick")
@@ -160,15 +160,7 @@ class Pipeline:
 
     def _check_plate(self, stage: StageConfig, model: ContactModel) -> None:
         """ConfigError if the held plate is too light for its explicit coupling to ``model`` at this ``dt``."""
-        k_xy, k_yaw = self._stiffness.get(model, (0.0, 0.0))
-        for name, value, k, unit in (("plate_mass", stage.plate_mass, k_xy, "kg"),
-                                     ("plate_yaw_inertia", stage.plate_yaw_inertia, k_yaw, "kg m^2")):
-            lightest = stable_mass(k, self.dt)
-            if value < lightest:
-                raise ConfigError(
-                    f"stage.{name} = {value:g} {unit} is below {lightest:.3g} {unit}, the lightest object the "
-                    f"contact's stiffness {k:.3g} at full depth holds stably at dt = {self.dt:g} s: raise it or rate"
-                )
+        check_plate(stage.plate_mass, stage.plate_yaw_inertia, self._stiffness.get(model, (0.0, 0.0)), self.dt)
 
     # ------------------------------------------------------------------ changes at a step boundary
     def command(self, kind: str, value: float) -> None:

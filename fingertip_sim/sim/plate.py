@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from typing import Protocol
 
+from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState, StageInput
 
 Planar = tuple[float, float, float]  # (x [m], y [m], yaw [rad]) or their rates, or (Fx [N], Fy [N], Tz [N m])
@@ -114,3 +115,16 @@ def contact_stiffness(model: _Steppable, depth: float, dt: float, yaw: bool) -> 
         k_yaw = abs(turned.torque_z - rest.torque_z) / twist
     model.reset()
     return k_xy, k_yaw
+
+
+def check_plate(mass: float, yaw_inertia: float, stiffness: tuple[float, float], dt: float) -> None:
+    """ConfigError if a plate of ``mass`` [kg] and ``yaw_inertia`` [kg m^2] is too light for its explicit coupling
+    at ``dt`` [s] to a contact of ``stiffness`` (k_xy, k_yaw) (``contact_stiffness``); the message names both."""
+    for name, value, k, unit in (("plate_mass", mass, stiffness[0], "kg"),
+                                 ("plate_yaw_inertia", yaw_inertia, stiffness[1], "kg m^2")):
+        lightest = stable_mass(k, dt)
+        if value < lightest:
+            raise ConfigError(
+                f"stage.{name} = {value:g} {unit} is below {lightest:.3g} {unit}, the lightest object the "
+                f"contact's stiffness {k:.3g} at full depth holds stably at dt = {dt:g} s: raise it or the rate"
+            )

@@ -225,3 +225,17 @@ def test_scenes_take_twist_load_and_ramps() -> None:
         parse_scene({"duration": 1.0, "timeline": [{"t": 0.0, "twist": {"z": 1.0}}]})
     with pytest.raises(SceneError, match="ramp = 2 s"):
         parse_scene({"duration": 1.0, "timeline": [{"t": 0.0, "load": {"x": 1.0}, "ramp": 2.0}]})
+
+
+def test_offline_runs_hold_the_plate_like_the_node() -> None:
+    """``fingertip-sim simulate`` feeds the wrench back to the held plate: hold_load holds, slip_load slides."""
+    from fingertip_sim.sim.offline import run_scene
+    from fingertip_sim.sim.scene import load_scene
+
+    config = FingertipConfig(tier="bundle", node_spacing=SPACING).validated()
+    held = run_scene(config, load_scene("hold_load"), dt=1e-3)
+    slid = run_scene(config, load_scene("slip_load"), dt=1e-3)
+    assert held.force[-1, 0] == pytest.approx(0.5, rel=1e-3) and held.phase[-1] != Phase.GROSS_SLIP
+    assert int(Phase.GROSS_SLIP) in set(slid.phase.tolist())
+    with pytest.raises(ConfigError, match="plate_mass"):
+        run_scene(config, load_scene("hold_load"), dt=1e-3, stage_config=StageConfig(plate_mass=1e-3))
