@@ -34,7 +34,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.utilities import try_shutdown
 from std_msgs.msg import Float32, Float64
 
-_PARAMETERS: dict[str, tuple[Any, str]] = {
+PARAMETERS: dict[str, tuple[Any, str]] = {
     "fingertip": ("/fingertip_node", "namespace and name of the fingertip node to drive"),
     "target_stick_ratio": (0.6, "raise the grip while the stick ratio is below this (0..1)"),
     "gain": (50.0, "N/s of set-point rise per unit of stick-ratio shortfall"),
@@ -72,9 +72,9 @@ class GraspController(Node):
 
     def __init__(self) -> None:
         super().__init__("grasp_controller")
-        for name, (default, description) in _PARAMETERS.items():
+        for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        p = {name: self.get_parameter(name).value for name in _PARAMETERS}
+        p = {name: self.get_parameter(name).value for name in PARAMETERS}
         self.law = GraspLaw(float(p["target_stick_ratio"]), float(p["gain"]), float(p["initial_force"]),
                             float(p["max_force"]))
         self._enabled = bool(p["enabled"])

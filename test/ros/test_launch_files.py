@@ -16,6 +16,7 @@ import pytest
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
 from fingertip_sim.model.params import fields_of
+from fingertip_sim.ros.grasp_controller import PARAMETERS as CONTROLLER_PARAMETERS
 from fingertip_sim.ros.parameters import PREFIXES, ros_name
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -30,7 +31,7 @@ def node_parameters() -> set[str]:
 
 def test_there_are_launch_files_and_they_are_installed() -> None:
     names = {p.name for p in LAUNCH_FILES}
-    assert {"fingertip.launch.xml", "hand.launch.xml"} <= names
+    assert {"fingertip.launch.xml", "hand.launch.xml", "grasp.launch.xml"} <= names
     share = Path(get_package_share_directory("fingertip_sim")) / "launch"
     assert names <= {p.name for p in share.glob("*.launch.xml")}
 
@@ -46,11 +47,11 @@ def test_everything_a_launch_file_names_resolves(path: Path) -> None:
         assert (Path(get_package_share_directory(pkg)) / rel).is_file(), f"$(find-pkg-share {pkg})/{rel}"
     nodes = list(root.iter("node"))
     assert nodes
-    known = node_parameters()
     for node in nodes:
         pkg, exe = node.get("pkg"), node.get("exec")
         assert pkg is not None and exe is not None
         assert (Path(get_package_prefix(pkg)) / "lib" / pkg / exe).is_file(), f"{pkg} {exe}"
+        known = set(CONTROLLER_PARAMETERS) if exe == "grasp_controller" else node_parameters()
         names = {p.get("name") for p in node.iter("param") if p.get("name") is not None}
         assert names <= known, f"{path.name}: unknown parameters {names - known}"
 
