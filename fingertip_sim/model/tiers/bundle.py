@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -108,26 +109,37 @@ C_NSTATE, C_BASE, C_SENSOR, C_Q, C_DT, C_WRITE, C_SHEAR, C_SHRINK = range(N_PARA
 PHASES = tuple(Phase)
 
 
+class Step(NamedTuple):
+    """In: one step of the kernel: the contact prefix and the base's pose (``bundle_run``)."""
+
+    k: int  # nodes in contact: the first k in gap order
+    n_prev: int  # nodes n_prev..k-1 have just entered contact
+    depth: float  # [m]
+    sx: float  # [m] the stage's translation, carried rigidly by every root
+    sy: float  # [m]
+    origin_z: float  # [m] the moment origin's height above the plate (on the yaw axis)
+    yawed: bool  # the roots' offsets from the axis are the rotated rows R_XR, R_YR, else R_X, R_Y
+
+
 @njit(cache=True, nogil=True, error_model="numpy")  # IEEE division: no zero check in the loop
 def _bundle_step(
-    k: int,
-    n_prev: int,
-    depth: float,
-    sx: float,
-    sy: float,
-    origin_z: float,
-    dt: float,
+    # In:
+    step: Step,
+    # Model:
+    params: FloatArray,
+    # Data in/out:
     buf: FloatArray,
     stuck: BoolArray,
-    params: FloatArray,
+    # Data out:
     row: FloatArray,
-    write_nodes: bool,
-    yawed: bool,
 ) -> None:
-    """One step of the first ``k`` nodes (gap order); nodes n_prev..k-1 have just entered contact.
-
-    ``yawed``: the roots' offsets from the axis are the rotated rows R_XR, R_YR (``bundle_run``), else R_X, R_Y.
-    """
+    """One step of the first ``step.k`` nodes (gap order): the return mapping, then ``_sums``."""
+    k = step.k
+    depth = step.depth
+    sx = step.sx
+    sy = step.sy
+    dt = params[C_DT]
+    yawed = step.yawed
     x = buf[R_XR] if yawed else buf[R_X]
     y = buf[R_YR] if yawed else buf[R_Y]
     gap = buf[R_GAP]
@@ -141,7 +153,7 @@ def _bundle_step(
     fyr = buf[R_FY]
     ls = buf[R_LS]
     lk = buf[R_LK]
-    for i in range(n_prev, k):
+    for i in range(step.n_prev, k):
         ax[i] = x[i] + sx
         ay[i] = y[i] + sy
         stuck[i] = True
@@ -216,34 +228,40 @@ def _bundle_step(
             fxr[i] = keff * ox * scale
             fyr[i] = keff * oy * scale
     # pass 2: outputs and sums
-    _sums(k, sx, sy, depth, origin_z, rubber, gamma, buf, stuck, row, write_nodes, q, densify, params[C_SHRINK],
-          yawed)
+    _sums(step, params, buf, stuck, row)
 
 
 @njit(cache=True, nogil=True, fastmath={"reassoc"})
 def _sums(
-    k: int,
-    sx: float,
-    sy: float,
-    depth: float,
-    origin_z: float,
-    rubber: bool,
-    gamma: float,
+    # In:
+    step: Step,
+    # Model:
+    params: FloatArray,
+    # Data in/out (the per-node output rows):
     buf: FloatArray,
     stuck: BoolArray,
+    # Data out:
     row: FloatArray,
-    write_nodes: bool,
-    q: float,
-    densify: bool,
-    shrink: float,
-    yawed: bool,
 ) -> None:
     """Per-node outputs and the contact's totals from the forces of pass 1 (reassociated: vectorised sums).
 
     The reported contact area is the shear-reduced one, sum a_i max(0, 1 - shrink (|u_i| / l0_i)^2); the
     stick ratio stays the share of the nodes' own areas that stick. Positions and moments use the roots'
-    offsets rotated by the yaw when ``yawed`` (the moment origin is on the yaw axis).
+    offsets rotated by the yaw when ``yawed`` (the moment origin is on the yaw axis). The per-node outputs are
+    written only on the step path (``C_WRITE``).
     """
+    k = step.k
+    depth = step.depth
+    sx = step.sx
+    sy = step.sy
+    origin_z = step.origin_z
+    yawed = step.yawed
+    rubber = params[P_LAW] == RUBBER
+    gamma = params[P_GAMMA]
+    q = params[C_Q]
+    densify = q != 0.0 and params[C_SHEAR] != 0.0
+    shrink = params[C_SHRINK]
+    write_nodes = params[C_WRITE] != 0.0
     x = buf[R_XR] if yawed else buf[R_X]
     y = buf[R_YR] if yawed else buf[R_Y]
     gap = buf[R_GAP]
@@ -346,8 +364,6 @@ def bundle_run(stages: FloatArray, buf: FloatArray, stuck: BoolArray, params: Fl
     n_state = int(params[C_NSTATE])
     base_height = params[C_BASE]
     sensor = params[C_SENSOR]
-    dt = params[C_DT]
-    write_nodes = params[C_WRITE] != 0.0
     for j in range(stages.shape[0]):
         depth = stages[j, 0]
         k = np.searchsorted(gap, depth)  # contact is gap < depth: a prefix of the gap order
@@ -366,10 +382,8 @@ def bundle_run(stages: FloatArray, buf: FloatArray, stuck: BoolArray, params: Fl
             for i in range(k):
                 buf[R_XR, i] = c * buf[R_X, i] - s * buf[R_Y, i]
                 buf[R_YR, i] = s * buf[R_X, i] + c * buf[R_Y, i]
-        _bundle_step(
-            k, n_prev, depth, stages[j, 1], stages[j, 2], base_height - depth + sensor, dt, buf, stuck, params, row,
-            write_nodes, yawed,
-        )
+        step = Step(k, n_prev, depth, stages[j, 1], stages[j, 2], base_height - depth + sensor, yawed)
+        _bundle_step(step, params, buf, stuck, row)
         n_state = k
     params[C_NSTATE] = n_state
 
