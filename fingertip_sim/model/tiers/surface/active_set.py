@@ -5,6 +5,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -32,6 +33,50 @@ class System:
     d_xy: FloatArray
     d_yy: FloatArray
     a_ref: float  # mean diagonal entry: the unit of the proximal weights
+
+
+# The local kernels' records (as the Gauss-Seidel solve's, ``layout``): built once per step by ``_solve``.
+class Rows(NamedTuple):
+    """Model: ``System``'s A in CSR rows, its 2x2 diagonal blocks and their scale."""
+
+    ptr: npt.NDArray[np.int32]  # (2 n + 1,) CSR row pointers
+    idx: npt.NDArray[np.int32]  # CSR columns
+    val: FloatArray  # CSR values
+    d_xx: FloatArray  # (n,) the diagonal blocks' entries
+    d_xy: FloatArray
+    d_yy: FloatArray
+    a_ref: float  # mean diagonal entry: the unit of the proximal weights
+
+
+class Step(NamedTuple):
+    """Model: one step's problem: its right-hand side, the kinetic limits and the rubber contact springs."""
+
+    b: FloatArray  # (2 n,) the right-hand side [N s]
+    f_kinetic: FloatArray  # (n,) kinetic limits [N]
+    k_c: FloatArray  # (n,) rubber contact springs [N/m]
+    p0: FloatArray  # (n, 2) positions at the step's start [m]
+    anchor: FloatArray  # (n, 2) the contact springs' anchors [m]
+    dt: float  # [s]
+    rubber: bool  # friction_law = rubber
+
+
+class Split(NamedTuple):
+    """Data in/out: the stick/slip split of the last solve and its proximal terms (``_proximal_rhs``)."""
+
+    stuck: BoolArray  # (n,)
+    direction: FloatArray  # (n, 2) each sliding node's unit direction of its sliding force's opposite
+    limit: FloatArray  # (n,) each node's friction limit: static until it breaks free, then kinetic [N]
+    level: npt.NDArray[np.int8]  # (n,) proximal weight a_ref 2^level of a sliding node; -128: stuck
+    angle: npt.NDArray[np.int8]  # (n,) its rounded direction, in steps of 2 pi / _ANGLES
+    weights: FloatArray  # (n, 3) W's xx, xy, yy of the last solve
+
+
+class Trial(NamedTuple):
+    """Data out: each node's local trial (``_trial``): its holding force and its new split and direction."""
+
+    hold: FloatArray  # (n, 2) [N]
+    stuck: BoolArray  # (n,)
+    direction: FloatArray  # (n, 2)
 
 
 class ActiveSetReference:
@@ -164,10 +209,9 @@ class ActiveSetReference:
         projection onto the disc); one that keeps slipping is opposed along its velocity. The solves are
         proximal (``_solve_split``), which is what makes the directions converge.
         """
-        limit_hold = np.where(stuck_prev, f_static, f_kinetic)
+        limit = np.where(stuck_prev, f_static, f_kinetic)
         stuck = stuck_prev.copy()
         a_full = system.a
-        d_xx, d_xy, d_yy = system.d_xx, system.d_xy, system.d_yy
         speed = np.hypot(self.v[:, 0], self.v[:, 1])
         direction = np.zeros((n, 2))
         moving = speed > 0.0
@@ -177,41 +221,32 @@ class ActiveSetReference:
         if not self.rubber:
             v[stuck] = 0.0
         capacity = max(float(np.sum(f_static)), 1e-300)
-        a_ref = system.a_ref
-        hold = np.empty((n, 2))
-        new_stuck = np.empty(n, dtype=bool)
-        new_dir = np.empty((n, 2))
-        level = self.level
-        angle = self.angle
-        weights = np.zeros((n, 3))
+        rows = Rows(a_full.indptr, a_full.indices, a_full.data, system.d_xx, system.d_xy, system.d_yy, system.a_ref)
+        step = Step(b, f_kinetic, k_c, p0, anchor, dt, self.rubber)
+        split = Split(stuck, direction, limit, self.level, self.angle, np.zeros((n, 3)))
+        trial = Trial(np.empty((n, 2)), np.empty(n, dtype=bool), np.empty((n, 2)))
         rhs = np.empty(2 * n)
         v_prev = v
-        ptr, idx, val = a_full.indptr, a_full.indices, a_full.data
         self.iterations = 0
         for it in range(_MAX_ACTIVE_SET_ITERATIONS):
             self.iterations = it + 1
-            change = _trial(
-                ptr, idx, val, b, v, v_prev, weights, d_xx, d_xy, d_yy, k_c, p0, anchor, dt, self.rubber, stuck,
-                limit_hold, f_kinetic, direction, a_ref, hold, new_stuck, new_dir, level, angle,
-            )  # fmt: skip
+            change = _trial(rows, step, v, v_prev, split, trial)
             if it > 0 and change <= _FORCE_TOL * capacity:
                 break
-            stuck[:] = new_stuck
-            direction[:] = new_dir
-            _proximal_rhs(
-                b, v, stuck, direction, level, angle, f_kinetic, k_c, p0, anchor, dt, a_ref, self.rubber, weights, rhs
-            )
+            stuck[:] = trial.stuck
+            direction[:] = trial.direction
+            _proximal_rhs(rows, step, v, split, rhs)
             v_prev = v
-            v = self._solve_split(n, dt, a_full, rhs, stuck, visc, k_c, level, angle, weights)
+            v = self._solve_split(n, dt, a_full, rhs, stuck, visc, k_c, split.level, split.angle, split.weights)
         slip = ~stuck
         friction = np.zeros((n, 2))
-        friction[stuck] = hold[stuck]
+        friction[stuck] = trial.hold[stuck]
         friction[slip] = -(f_kinetic[slip, None] * direction[slip] + visc[slip, None] * v[slip])
         # Within the disc by construction; if the loop ran out of passes, the projection still keeps the law.
         hm = np.hypot(friction[:, 0], friction[:, 1])
-        over = stuck & (hm > limit_hold)
+        over = stuck & (hm > limit)
         if over.any():
-            friction[over] *= (limit_hold[over] / hm[over])[:, None]
+            friction[over] *= (limit[over] / hm[over])[:, None]
         if not self.rubber:
             v[stuck] = 0.0
         return v, friction, stuck
@@ -254,39 +289,31 @@ class ActiveSetReference:
 
 @njit(cache=True, nogil=True)
 def _trial(
-    ptr: npt.NDArray[np.int32],
-    idx: npt.NDArray[np.int32],
-    val: FloatArray,
-    b: FloatArray,
+    # Model:
+    rows: Rows,
+    step: Step,
+    # Data in:
     v: FloatArray,
     v_prev: FloatArray,
-    weights: FloatArray,
-    d_xx: FloatArray,
-    d_xy: FloatArray,
-    d_yy: FloatArray,
-    k_c: FloatArray,
-    p0: FloatArray,
-    anchor: FloatArray,
-    dt: float,
-    rubber: bool,
-    stuck: BoolArray,
-    limit_hold: FloatArray,
-    f_kinetic: FloatArray,
-    direction: FloatArray,
-    a_ref: float,
-    hold: FloatArray,
-    new_stuck: BoolArray,
-    new_dir: FloatArray,
-    level: npt.NDArray[np.int8],
-    angle: npt.NDArray[np.int8],
+    # Data in/out:
+    split: Split,
+    # Data out:
+    trial: Trial,
 ) -> float:
     """Local trial of every node with its neighbours' velocities v; returns the friction change.
 
     Fills the holding force, the new split and directions, and for the next solve each sliding node's
     proximal weight level (a power of two times a_ref, at least the sliding force's tangent
     dt f_k / |v|) and its direction rounded to one of _ANGLES (so that the factorisation is reused while
-    speeds and directions settle). ``limit_hold`` drops to kinetic for nodes that break free.
+    speeds and directions settle). ``split.limit`` drops to kinetic for nodes that break free; ``v_prev`` is
+    the iterate before the last solve (its proximal term W (v - v_prev), W = ``split.weights``).
     """
+    ptr, idx, val = rows.ptr, rows.idx, rows.val
+    d_xx, d_xy, d_yy = rows.d_xx, rows.d_xy, rows.d_yy
+    a_ref = rows.a_ref
+    b, f_kinetic, k_c, p0, anchor, dt, rubber = step
+    stuck, direction, limit, level, angle, weights = split
+    hold, new_stuck, new_dir = trial
     n = b.shape[0] // 2
     vf = v.reshape(-1)
     change = 0.0
@@ -320,14 +347,14 @@ def _trial(
         hold[i, 0] = hx
         hold[i, 1] = hy
         mag = math.hypot(hx, hy)
-        ns = mag <= limit_hold[i]
+        ns = mag <= limit[i]
         new_stuck[i] = ns
         speed = math.hypot(vx, vy)
         if ns:
             new_dir[i, 0] = direction[i, 0]
             new_dir[i, 1] = direction[i, 1]
         else:
-            limit_hold[i] = f_kinetic[i]
+            limit[i] = f_kinetic[i]
             if rubber and not stuck[i]:
                 # Elastic slip: the sliding force lies along the contact spring's stretch (the slope of its
                 # Huber-like energy), not along the velocity.
@@ -383,20 +410,14 @@ def _trial(
 
 @njit(cache=True, nogil=True)
 def _proximal_rhs(
-    b: FloatArray,
+    # Model:
+    rows: Rows,
+    step: Step,
+    # Data in:
     v_prev: FloatArray,
-    stuck: BoolArray,
-    direction: FloatArray,
-    level: npt.NDArray[np.int8],
-    angle: npt.NDArray[np.int8],
-    f_kinetic: FloatArray,
-    k_c: FloatArray,
-    p0: FloatArray,
-    anchor: FloatArray,
-    dt: float,
-    a_ref: float,
-    rubber: bool,
-    weights: FloatArray,
+    # Data in/out (the proximal weights out):
+    split: Split,
+    # Data out:
     rhs: FloatArray,
 ) -> None:
     """Right-hand side and proximal weights of one solve for a given split.
@@ -408,6 +429,9 @@ def _proximal_rhs(
     iteration is a majorise-minimise step of the convex friction problem (iteratively reweighted),
     which converges where the plain lagged direction 2-cycles between strongly coupled neighbours.
     """
+    a_ref = rows.a_ref
+    b, f_kinetic, k_c, p0, anchor, dt, rubber = step
+    stuck, direction, _, level, angle, weights = split
     n = stuck.shape[0]
     for i in range(n):
         rx = b[2 * i]
