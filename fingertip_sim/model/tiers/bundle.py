@@ -121,11 +121,25 @@ class Step(NamedTuple):
     yawed: bool  # the roots' offsets from the axis are the rotated rows R_XR, R_YR, else R_X, R_Y
 
 
+class Settings(NamedTuple):
+    """Model: the kernel's constants for one ``bundle_run`` call, read once from ``params`` (P_*, C_* slots)."""
+
+    dt: float  # [s]
+    law: float  # friction.COULOMB, RUBBER or ADHESIVE
+    rubber: bool  # friction_law = rubber
+    gamma: float  # rubber: the elastic slip gamma_crit
+    tissue_exponent: float  # q of the tissue law; 0: the linear column
+    densify: bool  # the shear column stiffens with the tissue's secant (tissue_shear = densifying, q != 0)
+    shear_area_reduction: float  # beta of the reported contact area (0: the nodes' own areas)
+    write_nodes: bool  # the per-node outputs into ``buf`` (the step path), else only the totals (the batch path)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")  # IEEE division: no zero check in the loop
 def _bundle_step(
     # In:
     step: Step,
     # Model:
+    settings: Settings,
     params: FloatArray,
     # Data in/out:
     buf: FloatArray,
@@ -133,13 +147,10 @@ def _bundle_step(
     # Data out:
     row: FloatArray,
 ) -> None:
-    """One step of the first ``step.k`` nodes (gap order): the return mapping, then ``_sums``."""
-    k = step.k
-    depth = step.depth
-    sx = step.sx
-    sy = step.sy
-    dt = params[C_DT]
-    yawed = step.yawed
+    """One step of the first ``step.k`` nodes (gap order): the return mapping, then ``_sums``; ``params`` for
+    the friction law's parameters."""
+    k, n_prev, depth, sx, sy, _, yawed = step
+    dt, law, rubber, gamma, q, densify, _, _ = settings
     x = buf[R_XR] if yawed else buf[R_X]
     y = buf[R_YR] if yawed else buf[R_Y]
     gap = buf[R_GAP]
@@ -153,20 +164,15 @@ def _bundle_step(
     fyr = buf[R_FY]
     ls = buf[R_LS]
     lk = buf[R_LK]
-    for i in range(step.n_prev, k):
+    for i in range(n_prev, k):
         ax[i] = x[i] + sx
         ay[i] = y[i] + sy
         stuck[i] = True
     viscous = params[P_VISCOUS] / dt
-    law = params[P_LAW]
-    rubber = law == RUBBER
     tabled = law == RUBBER or law == ADHESIVE  # limits from friction_limits (they need the contact's totals)
-    gamma = params[P_GAMMA]
     mu_s = params[P_MU_S]
     mu_k = params[P_MU_K]
-    q = params[C_Q]
     l0 = buf[R_L0]
-    densify = q != 0.0 and params[C_SHEAR] != 0.0
     ikt = buf[R_IKT]
     if tabled:  # the rubber limits need the contact's totals first; the adhesive ones the node areas
         for i in range(k):
@@ -228,7 +234,7 @@ def _bundle_step(
             fxr[i] = keff * ox * scale
             fyr[i] = keff * oy * scale
     # pass 2: outputs and sums
-    _sums(step, params, buf, stuck, row)
+    _sums(step, settings, buf, stuck, row)
 
 
 @njit(cache=True, nogil=True, fastmath={"reassoc"})
@@ -236,7 +242,7 @@ def _sums(
     # In:
     step: Step,
     # Model:
-    params: FloatArray,
+    settings: Settings,
     # Data in/out (the per-node output rows):
     buf: FloatArray,
     stuck: BoolArray,
@@ -248,20 +254,10 @@ def _sums(
     The reported contact area is the shear-reduced one, sum a_i max(0, 1 - shrink (|u_i| / l0_i)^2); the
     stick ratio stays the share of the nodes' own areas that stick. Positions and moments use the roots'
     offsets rotated by the yaw when ``yawed`` (the moment origin is on the yaw axis). The per-node outputs are
-    written only on the step path (``C_WRITE``).
+    written only on the step path (``settings.write_nodes``).
     """
-    k = step.k
-    depth = step.depth
-    sx = step.sx
-    sy = step.sy
-    origin_z = step.origin_z
-    yawed = step.yawed
-    rubber = params[P_LAW] == RUBBER
-    gamma = params[P_GAMMA]
-    q = params[C_Q]
-    densify = q != 0.0 and params[C_SHEAR] != 0.0
-    shrink = params[C_SHRINK]
-    write_nodes = params[C_WRITE] != 0.0
+    k, _, depth, sx, sy, origin_z, yawed = step
+    _, _, rubber, gamma, q, densify, shrink, write_nodes = settings
     x = buf[R_XR] if yawed else buf[R_X]
     y = buf[R_YR] if yawed else buf[R_Y]
     gap = buf[R_GAP]
@@ -364,6 +360,10 @@ def bundle_run(stages: FloatArray, buf: FloatArray, stuck: BoolArray, params: Fl
     n_state = int(params[C_NSTATE])
     base_height = params[C_BASE]
     sensor = params[C_SENSOR]
+    q = params[C_Q]
+    law = params[P_LAW]
+    settings = Settings(params[C_DT], law, law == RUBBER, params[P_GAMMA], q, q != 0.0 and params[C_SHEAR] != 0.0,
+                        params[C_SHRINK], params[C_WRITE] != 0.0)
     for j in range(stages.shape[0]):
         depth = stages[j, 0]
         k = np.searchsorted(gap, depth)  # contact is gap < depth: a prefix of the gap order
@@ -383,7 +383,7 @@ def bundle_run(stages: FloatArray, buf: FloatArray, stuck: BoolArray, params: Fl
                 buf[R_XR, i] = c * buf[R_X, i] - s * buf[R_Y, i]
                 buf[R_YR, i] = s * buf[R_X, i] + c * buf[R_Y, i]
         step = Step(k, n_prev, depth, stages[j, 1], stages[j, 2], base_height - depth + sensor, yawed)
-        _bundle_step(step, params, buf, stuck, row)
+        _bundle_step(step, settings, params, buf, stuck, row)
         n_state = k
     params[C_NSTATE] = n_state
 
