@@ -228,14 +228,12 @@ class ActiveSetReference:
         rhs = np.empty(2 * n)
         v_prev = v
         self.iterations = 0
+        tol = _FORCE_TOL * capacity
         for it in range(_MAX_ACTIVE_SET_ITERATIONS):
             self.iterations = it + 1
-            change = _trial(rows, step, v, v_prev, split, trial)
-            if it > 0 and change <= _FORCE_TOL * capacity:
+            change = _pass(rows, step, v, v_prev, split, trial, rhs, tol if it > 0 else -math.inf)
+            if it > 0 and change <= tol:
                 break
-            stuck[:] = trial.stuck
-            direction[:] = trial.direction
-            _proximal_rhs(rows, step, v, split, rhs)
             v_prev = v
             v = self._solve_split(n, dt, a_full, rhs, stuck, visc, k_c, split.level, split.angle, split.weights)
         slip = ~stuck
@@ -285,6 +283,34 @@ class ActiveSetReference:
         lu = self._factor(key, build)
         v.ravel()[dofs] = lu.solve(rhs[dofs])  # type: ignore[attr-defined]
         return v
+
+
+@njit(cache=True, nogil=True)
+def _pass(
+    # Model:
+    rows: Rows,
+    step: Step,
+    # Data in:
+    v: FloatArray,
+    v_prev: FloatArray,
+    # Data in/out:
+    split: Split,
+    # Data out:
+    trial: Trial,
+    rhs: FloatArray,
+    # In:
+    tol: float,
+) -> float:
+    """One pass of ``_solve``'s fixed point: the local trial, and unless its change is within ``tol`` the new split
+    and the next solve's right-hand side; returns the change. One call: a record costs numba's dispatch more than
+    an array does."""
+    change = _trial(rows, step, v, v_prev, split, trial)
+    if change <= tol:
+        return change
+    split.stuck[:] = trial.stuck
+    split.direction[:] = trial.direction
+    _proximal_rhs(rows, step, v, split, rhs)
+    return change
 
 
 @njit(cache=True, nogil=True)
