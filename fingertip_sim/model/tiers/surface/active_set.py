@@ -307,8 +307,12 @@ def _pass(
     change = _trial(rows, step, v, v_prev, split, trial)
     if change <= tol:
         return change
-    split.stuck[:] = trial.stuck
-    split.direction[:] = trial.direction
+    stuck, direction = split.stuck, split.direction
+    # element loops: numba compiles a slice assignment slowly
+    for i in range(stuck.shape[0]):
+        stuck[i] = trial.stuck[i]
+        direction[i, 0] = trial.direction[i, 0]
+        direction[i, 1] = trial.direction[i, 1]
     _proximal_rhs(rows, step, v, split, rhs)
     return change
 
