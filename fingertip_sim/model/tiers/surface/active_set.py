@@ -64,7 +64,7 @@ class Split(NamedTuple):
     """Data in/out: the stick/slip split of the last solve and its proximal terms (``_proximal_rhs``)."""
 
     stuck: BoolArray  # (n,)
-    direction: FloatArray  # (n, 2) each sliding node's unit direction of its sliding force's opposite
+    direction: FloatArray  # (n, 2) unit d of each sliding node: its sliding force is -f_k d
     limit: FloatArray  # (n,) each node's friction limit: static until it breaks free, then kinetic [N]
     level: npt.NDArray[np.int8]  # (n,) proximal weight a_ref 2^level of a sliding node; -128: stuck
     angle: npt.NDArray[np.int8]  # (n,) its rounded direction, in steps of 2 pi / _ANGLES
