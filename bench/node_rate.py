@@ -119,9 +119,9 @@ def spin_for(node: Node, seconds: float) -> None:
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
-def start_node(params: dict[str, object], env: dict[str, str], params_file: Path | None = None
-               ) -> subprocess.Popen[bytes]:
-    args = [node_executable(), "--ros-args"]
+def start_node(params: dict[str, object], env: dict[str, str], params_file: Path | None = None,
+               ros_args: list[str] | None = None) -> subprocess.Popen[bytes]:
+    args = [node_executable(), "--ros-args", *(ros_args or [])]
     if params_file is not None:
         args += ["--params-file", str(params_file)]
     for k, v in params.items():
