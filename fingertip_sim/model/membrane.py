@@ -44,6 +44,37 @@ def check_stage(stage: StageInput, bundle: Bundle) -> None:
         )
 
 
+def yaw_frame(stage: StageInput) -> tuple[StageInput, float, float]:
+    """``stage`` in the frame co-rotating with its yaw psi (the base's translation and speed turned by -psi, no yaw),
+    and cos psi, sin psi: where the membrane's rest lattice is the unturned one (docs/model.md, planar motion)."""
+    c, s = math.cos(stage.psi), math.sin(stage.psi)
+    return (
+        StageInput(stage.depth, c * stage.x + s * stage.y, c * stage.y - s * stage.x, c * stage.vx + s * stage.vy,
+                   c * stage.vy - s * stage.vx, stage.theta),
+        c,
+        s,
+    )
+
+
+def turn(a: FloatArray, c: float, s: float) -> FloatArray:
+    """The (n, 2) vectors ``a`` rotated by the angle whose cosine and sine are c, s (a new array)."""
+    return np.stack([c * a[:, 0] - s * a[:, 1], s * a[:, 0] + c * a[:, 1]], axis=1)
+
+
+def turn_state(state: ContactState, c: float, s: float) -> ContactState:
+    """``state``'s planar vectors (force, moment, inertial force, per-node positions, forces, displacements) rotated
+    by (c, s): a state computed in a yaw's co-rotating frame, back in the plate frame. In place; returns it."""
+    for v in (state.force, state.moment, state.inertial_force):
+        if v is not None:
+            v[0], v[1] = c * v[0] - s * v[1], s * v[0] + c * v[1]
+    nodes = state.nodes
+    if nodes is not None:
+        nodes.position[:, :2] = turn(nodes.position[:, :2], c, s)
+        nodes.friction_force = turn(nodes.friction_force, c, s)
+        nodes.displacement = turn(nodes.displacement, c, s)
+    return state
+
+
 @dataclasses.dataclass(frozen=True)
 class ContactMatrices:
     """The mechanical system of one contact set (local node order = bundle gap order prefix)."""

@@ -104,9 +104,11 @@ def test_twist_never_creates_energy(tier: str) -> None:
         prev = s
 
 
-@pytest.mark.parametrize(("kw", "word"), [({"tier": "surface"}, "surface"), ({"tier": "seed"}, "seed"),
-                                          ({"tier": "bundle", "shape": "cylinder"}, "cylinder")])
-def test_tiers_without_yaw_refuse_it_by_name(kw: dict[str, str], word: str) -> None:
+@pytest.mark.parametrize(("kw", "word"), [({"tier": "bundle", "shape": "cylinder"}, "cylinder"),
+                                          ({"tier": "surface", "shape": "cylinder"}, "cylinder"),
+                                          ({"tier": "seed", "shape": "cylinder"}, "cylinder"),
+                                          ({"tier": "surface", "shape": "fingerpad"}, "fingerpad")])
+def test_shapes_without_yaw_refuse_it_by_name(kw: dict[str, str], word: str) -> None:
     ft = Fingertip(FingertipConfig(node_spacing=1e-3, **kw))  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=rf"stage.psi = 0.1 rad.*{word}.*yaw"):
         ft.step(StageInput(depth=1e-4, psi=0.1), DT)
@@ -114,7 +116,7 @@ def test_tiers_without_yaw_refuse_it_by_name(kw: dict[str, str], word: str) -> N
         ft.run(np.array([[1e-4, 0, 0, 0, 0, 0, 0, 0], [1e-4, 0, 0, 0, 0, 0, 0, 2.0]]), DT)
 
 
-@pytest.mark.parametrize("tier", ["bundle", "lumped"])
+@pytest.mark.parametrize("tier", ["bundle", "lumped", "surface"])
 def test_run_with_yaw_equals_step(tier: str) -> None:
     rows = np.array([[D * min(k, 10) / 10, 1e-5 * k, 0, 0.01, 0, 0, 0.002 * k, 2.0] for k in range(1, 40)])
     a = pressed(tier, 0.1e-3).run(rows, DT)

@@ -74,9 +74,10 @@ FINGERPAD_TIERS = ("bundle", "surface")  # theta live, tissue law, bulk complian
 SHEAR_AREA_TIERS = ("bundle", "surface")  # shear_area_reduction (bundle._sums, SurfaceSolver._shear_reduced)
 TISSUE_TIERS = ("bundle", "surface")  # tissue_exponent: the column law f = k_n c / (1 - c/l0)^q (tissue.py)
 TISSUE_SHEAR_TIERS = ("bundle", "surface")  # tissue_shear = densifying: k_t with the law's secant
-# Yaw (StageInput.psi, omega): per-node tiers rotate the roots, lumped has its closed forms (tiers/lumped_planar.py).
-# The cylinder's 2.5-D strip has no nodes along its axis and the fingerpad's path switches orientations by column.
-YAW_TIERS = ("lumped", "bundle")
+# Yaw (StageInput.psi, omega): per-node tiers rotate the roots (surface, seed: in the membrane's co-rotating frame),
+# lumped has its closed forms (tiers/lumped_planar.py). The cylinder's 2.5-D strip has no nodes along its axis and
+# the fingerpad's path switches orientations by column.
+YAW_TIERS = ("lumped", "bundle", "surface", "seed")
 YAW_SHAPES = ("hemisphere",)
 FRICTION_LAW_TIERS = {"adhesive": ("bundle", "surface", "seed")}  # lumped has closed forms for coulomb, rubber only
 

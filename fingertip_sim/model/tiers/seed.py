@@ -44,7 +44,16 @@ from numba import njit
 from fingertip_sim.model.cantilevers import Bundle
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.friction import RUBBER
-from fingertip_sim.model.membrane import ContactMatrices, ContactSurface, check_dt, check_stage, resize
+from fingertip_sim.model.membrane import (
+    ContactMatrices,
+    ContactSurface,
+    check_dt,
+    check_stage,
+    resize,
+    turn,
+    turn_state,
+    yaw_frame,
+)
 from fingertip_sim.model.state import BoolArray, ContactState, FloatArray, StageInput, no_contact_state
 from fingertip_sim.model.tiers import register
 
@@ -432,6 +441,7 @@ class SeedSolver:
         self._last_n = 0
         self._h_max = math.inf
         self._xy = (0.0, 0.0)
+        self._psi = 0.0  # the last step's yaw: the frame the previous state was computed in
 
     @property
     def work(self) -> float:
@@ -496,7 +506,52 @@ class SeedSolver:
         if n == 0:
             self._lift_off()
             self._xy = (stage.x, stage.y)  # the base's speed at touch-down comes from where it was
+            self._psi = stage.psi
             return no_contact_state()
+        if stage.psi != 0.0 or self._psi != 0.0:
+            return self._step_yawed(stage, dt, n)
+        return self._step(stage, dt, n, 0.0)
+
+    def _step_yawed(self, stage: StageInput, dt: float, n: int) -> ContactState:
+        """A step in the frame co-rotating with the base's yaw (``membrane.yaw_frame``): the state, kept in the plate
+        frame, turned in and back out. The membrane's rest lattice turns with the base, so its stored energy changes
+        by 1/2 (u'^T K u' - u^T K u) with u' = R(-dpsi) u at the frame's turn: work of the base, added to ``work``."""
+        inside, c, sn = yaw_frame(stage)
+        n_old = self.p.shape[0]  # the last step's contact set, whose energy it reported
+        frame_work = 0.0
+        if n_old and stage.psi != self._psi:
+            u = self.p - self.root_prev
+            k = self.surface.matrices(n_old).stiffness
+            now = turn(u, c, -sn).ravel()
+            was = turn(u, math.cos(self._psi), -math.sin(self._psi)).ravel()
+            frame_work = 0.5 * float(now @ (k @ now) - was @ (k @ was))
+        touching = self.surface.bundle.order[:n]
+        rim = float(np.max(np.hypot(self.surface.bundle.x[touching], self.surface.bundle.y[touching]), initial=0.0))
+        xy = self._xy
+        self._turn_state(c, -sn)
+        self._xy = (c * xy[0] + sn * xy[1], c * xy[1] - sn * xy[0])  # the base's speed comes from its change
+        try:
+            state = self._step(inside, dt, n, rim * max(abs(stage.omega), abs(stage.psi - self._psi) / dt))
+        except BaseException:
+            self._xy = xy
+            raise
+        finally:  # the state back in the plate frame, whether the step ran or was refused
+            self._turn_state(c, sn)
+        self.balance[0] += frame_work
+        self._xy = (stage.x, stage.y)
+        self._psi = stage.psi
+        return turn_state(state, c, sn)
+
+    def _turn_state(self, c: float, sn: float) -> None:
+        """Rotate the node state's vectors by the angle of cosine c and sine sn."""
+        self.p, self.v = turn(self.p, c, sn), turn(self.v, c, sn)
+        self.anchor, self.root_prev = turn(self.anchor, c, sn), turn(self.root_prev, c, sn)
+        self.direction = turn(self.direction, c, sn)
+
+    def _step(self, stage: StageInput, dt: float, n: int, rim_speed: float) -> ContactState:
+        """One step of the first n nodes, ``stage`` without yaw; ``rim_speed``: the twist's speed of the outermost
+        root [m/s], a base speed for the sliding friction's stability bound."""
+        s = self.surface
         omega, h_struct, cause = self._stability(n)
         mats = s.matrices(n)
         nodes = s.bundle.order[:n]
@@ -504,6 +559,8 @@ class SeedSolver:
         f_static, f_kinetic = s.limits(fn, mats.area)
         # The base's speed, from the command or, if the caller gives positions only, from their change.
         base_speed = max(math.hypot(stage.vx, stage.vy), math.hypot(stage.x - self._xy[0], stage.y - self._xy[1]) / dt)
+        if rim_speed != 0.0:
+            base_speed += rim_speed
         v_floor = max(_V_FLOOR_FRACTION * base_speed, _V_FLOOR_MIN)
         # Lateral damping of the sliding nodes' friction. While the base moves any node may break free
         # within the step, so all count; a resting base only slides the nodes already sliding.

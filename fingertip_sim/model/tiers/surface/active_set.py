@@ -12,7 +12,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit
 
-from fingertip_sim.model.membrane import ContactMatrices, ContactSurface, resize
+from fingertip_sim.model.membrane import ContactMatrices, ContactSurface, resize, turn, turn_state, yaw_frame
 from fingertip_sim.model.state import BoolArray, ContactState, FloatArray, StageInput
 
 _MAX_ACTIVE_SET_ITERATIONS = 100
@@ -82,7 +82,19 @@ class ActiveSetReference:
         return got
 
     def _step_reference(self, stage: StageInput, dt: float, n: int) -> ContactState:
-        """One step with the exact active-set solve (``surface_solver = "active_set"``), the reference."""
+        """One step with the exact active-set solve (``surface_solver = "active_set"``), the reference.
+
+        A yawed step is solved in the frame co-rotating with its psi (``membrane.yaw_frame``, as the fast kernel):
+        the state, kept in the plate frame, is turned in and the results back out.
+        """
+        if stage.psi != 0.0:
+            inside, cp, sn = yaw_frame(stage)
+            self.p, self.v = turn(self.p, cp, -sn), turn(self.v, cp, -sn)
+            self.anchor, self.root_prev = turn(self.anchor, cp, -sn), turn(self.root_prev, cp, -sn)
+            state = self._step_reference(inside, dt, n)
+            self.p, self.v = turn(self.p, cp, sn), turn(self.v, cp, sn)
+            self.anchor, self.root_prev = turn(self.anchor, cp, sn), turn(self.root_prev, cp, sn)
+            return turn_state(state, cp, sn)
         s = self.surface
         nodes = s.bundle.order[:n]
         root = s.roots(nodes, stage)

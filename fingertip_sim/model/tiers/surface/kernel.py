@@ -416,6 +416,35 @@ def _finish(
 
 
 @njit(cache=True, nogil=True)
+def _turn_state(m: int, angle: float, st: FloatArray) -> None:
+    """Rotate every vector row of the first m nodes' state by ``angle``: into the frame of another yaw."""
+    c = math.cos(angle)
+    s = math.sin(angle)
+    for r in range(st.shape[0]):
+        for i in range(m):
+            x = st[r, i, 0]
+            y = st[r, i, 1]
+            st[r, i, 0] = c * x - s * y
+            st[r, i, 1] = s * x + c * y
+
+
+@njit(cache=True, nogil=True)
+def _turn_outputs(m: int, c: float, s: float, totals: FloatArray, out: FloatArray) -> None:
+    """Rotate the totals' planar vectors and the first m nodes' outputs by (cos, sin) = (c, s): frame to plate."""
+    for j in (T_FORCE, T_MOMENT, T_INERTIA):
+        x = totals[j]
+        y = totals[j + 1]
+        totals[j] = c * x - s * y
+        totals[j + 1] = s * x + c * y
+    for i in range(m):
+        for j in (O_POS, O_FRICTION, O_DISP):
+            x = out[i, j]
+            y = out[i, j + 1]
+            out[i, j] = c * x - s * y
+            out[i, j + 1] = s * x + c * y
+
+
+@njit(cache=True, nogil=True)
 def advance(
     # In:
     stages: FloatArray,
@@ -454,6 +483,9 @@ def advance(
     hist_f = hist[: span * two_n].reshape((span, two_n))
     hist_g = hist[span * two_n : 2 * span * two_n].reshape((span, two_n))
     v = st[S_V, :n]
+    yaw_columns = stages.shape[1] > 6  # (K, 6) rows carry no yaw
+    cps = 1.0
+    sps = 0.0
     # the solve's problem and iterate: views of the first n nodes, the same for every step of this contact set
     problem = Problem(
         system.ncol, system.off_diagonal[0], system.diagonal[0], system.eig, system.cmap, data.b[:two_n],
@@ -471,6 +503,15 @@ def advance(
         theta = stages[k, 5]
         n_state = c.n_state
         n_prev = min(n_state, n)
+        psi = stages[k, 6] if yaw_columns else 0.0
+        turned = psi != c.psi
+        if turned:  # the carried state into this step's co-rotating frame; K (p - r) is recomputed
+            _turn_state(n_prev, c.psi - psi, st)
+            c.psi = psi
+        if psi != 0.0:  # the base's translation in that frame (the yaw axis stays the origin)
+            cps = math.cos(psi)
+            sps = math.sin(psi)
+            sx, sy = cps * sx + sps * sy, cps * sy - sps * sx
         if theta != 0.0:
             cth = math.cos(theta)
             sth = math.sin(theta)
@@ -482,7 +523,7 @@ def advance(
         # step's minus k_t times it, and C r' = 0 (no sparse products here).
         fresh = c.fresh + 1
         c.fresh = fresh % 1024
-        same = n_prev == n and n_state == n and theta == c.theta and fresh % 1024 != 0
+        same = n_prev == n and n_state == n and theta == c.theta and fresh % 1024 != 0 and not turned
         same_load = n_state == n and depth == c.depth
         capacity, normal_energy = _prepare(
             n, n_prev, pose, damped and not same, same, same_load, settings, system, data, carry
@@ -508,6 +549,8 @@ def advance(
             system, data,
         )  # fmt: skip
         c.n_state = n
+        if psi != 0.0:  # the outputs back into the plate frame
+            _turn_outputs(n if last else 0, cps, sps, totals, data.nodes_out)
         row = batch_out[k]
         for q in range(3):
             row[B_FORCE + q] = totals[T_FORCE + q]

@@ -122,6 +122,7 @@ CARRY = np.dtype(
         ("depth", np.float64),  # [m] the last step's depth
         ("capacity", np.float64),  # [N] the stopping test's force scale at that depth
         ("normal_energy", np.float64),  # [J] the normal springs' energy at that depth
+        ("psi", np.float64),  # [rad] the yaw whose co-rotating frame the node state is stored in (``kernel.advance``)
     ]
 )
 SOLVER_STATS = np.dtype(

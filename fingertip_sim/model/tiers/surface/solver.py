@@ -122,7 +122,7 @@ class SurfaceSolver(ActiveSetReference):
         self.tissue_exponent = config.tissue_exponent
         self._carry = np.zeros(1, dtype=CARRY)  # the kernel's scalars between calls (``advance``)
         self._stats = np.zeros(1, dtype=SOLVER_STATS)
-        self._row = np.zeros((1, 6))  # step(): the stage as a one-row batch
+        self._row = np.zeros((1, 8))  # step(): the stage as a one-row batch
         self._batch_row = np.zeros((1, len(BATCH_COLUMNS)))
         self._no_contact = np.zeros(len(BATCH_COLUMNS))
         pack_state(no_contact_state(), self._no_contact)
@@ -394,6 +394,8 @@ class SurfaceSolver(ActiveSetReference):
         row[3] = stage.vx
         row[4] = stage.vy
         row[5] = stage.theta
+        row[6] = stage.psi
+        row[7] = stage.omega
         self._advance(self._row, 0, n, dt, self._batch_row)
         tot = self._totals.copy()  # one copy, viewed by the state's vectors (T_INERTIA + 2 stays 0)
         br = self._batch_row[0].tolist()
