@@ -2,11 +2,13 @@
 
 Each cell changes one thing from a base scene (hemisphere, 1 mm depth, sliding) to an extreme:
 stiffness, friction, viscosity, depth, stage speed, a reversal every step, the time step, one
-contact node or ten thousand. A cell passes for a tier when every step is finite, the tangential
-force never exceeds the friction limit, and the contact never creates energy: from the end of the
-press on, the stage's work (trapezoidal, exact for the elastic branches) is at least the change in
-the stored elastic energy, within round-off. A tier may instead refuse a cell with an error that
-says why (an explicit tier naming its largest stable dt): that is a clear answer, not garbage.
+contact node or ten thousand; and the yaw axis: twists about the plate normal (alone, reversing
+every step, with a slide, at a long step, with rubber friction). A cell passes for a tier when
+every step is finite, the tangential force never exceeds the friction limit, and the contact never
+creates energy: from the end of the press on, the stage's work (trapezoidal, exact for the elastic
+branches; the torque's about the yaw axis included) is at least the change in the stored elastic
+energy, within round-off. A tier may instead refuse a cell with an error that says why (an explicit
+tier naming its largest stable dt): that is a clear answer, not garbage.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ class Cell:
     speed: float = 5e-3  # [m/s]
     dt: float = 1e-3  # [s]
     reverse_every_step: bool = False
+    twist: float = 0.0  # [rad/s] the base's yaw rate about the plate normal through its axis
     press_steps: int = 20
     steps: int = 200  # motion steps after the press
 
@@ -108,6 +111,12 @@ def cells(full: bool, steps: int | None = None) -> list[Cell]:
         Cell("dt = 1e-6 s", dt=1e-6, steps=steps),
         Cell("dt = 1e-2 s", dt=1e-2, steps=steps),
         Cell("rubber friction", {"friction_law": "rubber"}, steps=steps),
+        # the yaw axis: 5 rad/s passes gross slip (~0.7 mu rad at 1 mm) within the 300 steps of the bench
+        Cell("twist 5 rad/s", speed=0.0, twist=5.0, steps=steps),
+        Cell("twist, reversal every step", speed=0.0, twist=5.0, reverse_every_step=True, steps=steps),
+        Cell("slide + twist 1 rad/s", twist=1.0, steps=steps),
+        Cell("twist, dt = 1e-2 s", speed=0.0, twist=5.0, dt=1e-2, steps=steps),
+        Cell("twist, rubber friction", {"friction_law": "rubber"}, speed=0.0, twist=5.0, steps=steps),
     ]
     if full:
         c.append(Cell("one contact node", depth=1e-9, steps=steps))
@@ -117,13 +126,20 @@ def cells(full: bool, steps: int | None = None) -> list[Cell]:
 
 
 def motion(cell: Cell, depth: float) -> list[StageInput]:
-    """Press in ``press_steps`` steps, then move at ``cell.speed`` (reversing every step if asked)."""
+    """Press in ``press_steps`` steps, then move at ``cell.speed`` and twist at ``cell.twist`` (reversing every step
+    if asked)."""
     out = [StageInput(depth=depth * (i + 1) / cell.press_steps) for i in range(cell.press_steps)]
-    x = 0.0
+    x = psi = 0.0
     for k in range(cell.steps):
-        v = cell.speed * (-1.0 if cell.reverse_every_step and k % 2 else 1.0)
+        sign = -1.0 if cell.reverse_every_step and k % 2 else 1.0
+        v = cell.speed * sign
         x += v * cell.dt
-        out.append(StageInput(depth=depth, x=x, vx=v))
+        if cell.twist == 0.0:
+            out.append(StageInput(depth=depth, x=x, vx=v))
+            continue
+        w = cell.twist * sign
+        psi += w * cell.dt
+        out.append(StageInput(depth=depth, x=x, vx=v, psi=psi, omega=w))
     return out
 
 
@@ -147,7 +163,8 @@ def energy_margin(
     ``inertia`` (K, 3): the sum of m a of a tier's moving masses, which the stage's force includes
     (``ContactState.inertial_force``); ``energy`` then counts their kinetic energy too. ``stage_work`` (K,):
     the stage's cumulative work as the tier integrates it between steps (an explicit tier's sub-steps, see
-    ``_Checked``); without it the work is the trapezoidal rule on the base's force at the steps.
+    ``_Checked``); without it the work is the trapezoidal rule on the base's force at the steps, and on its torque
+    about the yaw axis times ``_chord`` of the yaw step.
     """
     if stage_work is not None:
         work = stage_work[start:] - stage_work[start]
@@ -157,10 +174,22 @@ def energy_margin(
             f = f + inertia
         dx = np.diff(ts.stage[start:, 1:3], axis=0)
         f_mid = 0.5 * (f[start:-1, :2] + f[start + 1 :, :2])
-        work = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", f_mid, dx))])
+        steps = np.einsum("ij,ij->i", f_mid, dx)
+        dpsi = np.diff(ts.stage[start:, 6])
+        if np.any(dpsi != 0.0):  # the base twists against minus the plate's torque about the yaw axis
+            steps = steps - 0.5 * (ts.moment[start:-1, 2] + ts.moment[start + 1 :, 2]) * dpsi * _chord(dpsi)
+        work = np.concatenate([[0.0], np.cumsum(steps)])
     de = energy[start:] - energy[start]
     scale = max(float(np.max(np.abs(energy[start:]))), float(np.max(np.abs(work))), 1e-300)
     return float(np.min(work - de) / scale)
+
+
+def _chord(h: FloatArray) -> FloatArray:
+    """tan(h/2) / (h/2): what makes the trapezoidal rule over a yaw step h exact for the elastic branch, where every
+    stuck spring's torque about the axis (root turned rigidly, anchor fixed) is a sinusoid of psi, as is their sum."""
+    half = 0.5 * h
+    safe = np.where(half != 0.0, half, 1.0)
+    return np.asarray(np.where(half != 0.0, np.tan(safe) / safe, 1.0))
 
 
 class _Checked:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -10,7 +11,7 @@ import pytest
 
 from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
-from fingertip_sim.model.state import StageInput
+from fingertip_sim.model.state import ContactState, StageInput
 from fingertip_sim.model.tiers.lumped_planar import full_slip_coefficient, gross_slip_wrench, twist_virgin
 
 R, E, NU = 10e-3, 1.5e5, 0.49
@@ -124,3 +125,184 @@ def test_run_with_yaw_equals_step(tier: str) -> None:
     b = [ft.step(StageInput(*r), DT) for r in rows.tolist()]
     assert np.array_equal(a.force, np.array([s.force for s in b]))
     assert np.array_equal(a.moment, np.array([s.moment for s in b]))
+
+
+# ---- the per-node tiers with yaw: bundle, surface (FEM membrane, implicit), seed (membrane, explicit RK6) ----
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """A press of a per-node tier for the yaw tests. The seed tier (explicit, sub-steps of ~1e-7 s) runs a coarser,
+    deeper contact with its light settings of test_seed_energy.py."""
+
+    tier: str
+    depth: float
+    dt: float
+    spacing: float
+    extra: tuple[tuple[str, object], ...] = ()
+
+    def tip(self, **kw: object) -> Fingertip:
+        config = FingertipConfig(tier=self.tier, node_spacing=self.spacing, mu_static=MU, mu_kinetic=MU,  # type: ignore[arg-type]
+                                 **{**dict(self.extra), **kw})
+        ft = Fingertip(config)
+        for k in range(1, 11):
+            ft.step(StageInput(depth=self.depth * k / 10), self.dt)
+        return ft
+
+    @property
+    def slip_distance(self) -> float:
+        """The slide of gross slip of the Winkler disc, mu (E / G) d."""
+        return MU * (E / G) * self.depth
+
+    @property
+    def slip_twist(self) -> float:
+        """The twist at which the rim of the Winkler disc slips at the centre's load: mu (E / G) d / a."""
+        return self.slip_distance / math.sqrt(2.0 * R * self.depth - self.depth**2)
+
+
+SCENES = {
+    "bundle": Scene("bundle", D, DT, 0.1e-3),
+    "surface": Scene("surface", D, DT, 0.1e-3),
+    "seed": Scene("seed", 1e-3, 1e-3, 0.7e-3, (("viscosity", 10.0), ("density", 3000.0))),
+}
+PER_NODE = list(SCENES)
+
+
+def twist(ft: Fingertip, scene: Scene, psis: np.ndarray) -> list[ContactState]:
+    """Step through the yaws ``psis`` (from the last one, 0 at first) at the scene's depth; states with nodes copied."""
+    out = []
+    last = 0.0
+    for psi in psis.tolist():
+        s = ft.step(StageInput(depth=scene.depth, psi=psi, omega=(psi - last) / scene.dt), scene.dt)
+        assert s.nodes is not None
+        s.nodes = dataclasses.replace(s.nodes, **{f.name: np.array(getattr(s.nodes, f.name))
+                                                  for f in dataclasses.fields(s.nodes)})
+        out.append(s)
+        last = psi
+    return out
+
+
+def winkler_torsion_coefficient(depth: float) -> float:
+    """c of the full-slip torque T = c mu N a of the tiers' own pressure: the hemisphere's columns, p = E (d - g) / l0
+    with g = R - sqrt(R^2 - r^2), l0 = sqrt(R^2 - r^2), integrated over the contact disc (-> 8/15 as d / R -> 0)."""
+    a = math.sqrt(2.0 * R * depth - depth**2)
+    r = np.linspace(0.0, a, 200001)
+    l0 = np.sqrt(R * R - r * r)
+    p = np.maximum(depth - (R - l0), 0.0) / l0
+    return float(np.trapezoid(p * r * r, r) / (np.trapezoid(p * r, r) * a))
+
+
+# Isotropy tolerances (measured: bundle 1.6e-15 of the peak force and the same stick map; surface 1.7e-4 and 0.013 of
+# the stick ratio, the stuck area's centroid 3 um and radius of gyration 4 um off at h = 0.1 mm: the alternating-
+# diagonal mesh is symmetric under quarter turns only; seed 3.8e-3, 0.066 (8 of 121 nodes), 47 um and 65 um at
+# h = 0.7 mm: its Delaunay mesh's diagonals run one way, and its explicit stick/slip events fall on other sub-steps).
+ISOTROPY = {"bundle": (1e-12, 1e-12, 1e-3, 1e-3), "surface": (1e-3, 0.03, 0.1, 0.1), "seed": (0.01, 0.1, 0.2, 0.15)}
+
+
+@pytest.mark.parametrize("tier", PER_NODE)
+def test_a_slide_at_any_angle_is_the_x_slide_turned(tier: str) -> None:
+    """Slides at 0, 30, 45, 90 and 137 deg to 1.5 times the Winkler gross-slip distance: the same |F| curve and stick
+    ratio, and at half stick the stuck area, turned back, has the x slide's centroid and radius of gyration
+    (tolerances ``ISOTROPY``: of the peak force, of the stick ratio, and in node spacings)."""
+    scene = SCENES[tier]
+    f_tol, s_tol, c_tol, g_tol = ISOTROPY[tier]
+    steps = 40
+    runs = {}
+    for deg in (0.0, 30.0, 45.0, 90.0, 137.0):
+        c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+        ft = scene.tip()
+        v = 1.5 * scene.slip_distance / (steps * scene.dt)
+        rows, shapes = [], []
+        for k in range(1, steps + 1):
+            x = v * scene.dt * k
+            st = ft.step(StageInput(depth=scene.depth, x=c * x, y=s * x, vx=c * v, vy=s * v), scene.dt)
+            assert st.nodes is not None
+            p = st.nodes.position[:, :2]
+            back = np.c_[c * p[:, 0] + s * p[:, 1], c * p[:, 1] - s * p[:, 0]] - [x, 0.0]  # turned to the x slide
+            w = st.nodes.area * st.nodes.stick
+            m = max(float(w.sum()), 1e-300)
+            shapes.append((*(w @ back / m), math.sqrt(float(w @ np.sum(back**2, axis=1)) / m)))
+            rows.append((math.hypot(*st.force[:2]), st.stick_ratio))
+        runs[deg] = (np.array(rows), np.array(shapes))
+    ref, ref_shape = runs[0.0]
+    half = int(np.argmin(np.abs(ref[:, 1] - 0.5)))
+    assert 0.3 < ref[half, 1] < 0.7 and ref[-1, 1] < 0.2  # partial slip there, (nearly) gross slip at the end
+    for deg, (rows, shape) in runs.items():
+        assert np.max(np.abs(rows[:, 0] - ref[:, 0])) <= f_tol * ref[:, 0].max(), deg
+        assert np.max(np.abs(rows[:, 1] - ref[:, 1])) <= s_tol, deg
+        assert math.hypot(*(shape[half, :2] - ref_shape[half, :2])) <= c_tol * scene.spacing, deg
+        assert abs(shape[half, 2] - ref_shape[half, 2]) <= g_tol * scene.spacing, deg
+
+
+@pytest.mark.parametrize("tier", PER_NODE)
+def test_twist_at_gross_slip_is_c_mu_n_a(tier: str) -> None:
+    """Twisted to 5 times the rim's slip twist: T = mu sum f_n,i |p_i| of the nodes (the per-node friction laws, all
+    sliding on circles; 1e-3: the centre node sticks, the sliding ones trail their roots) and the continuum
+    T = c mu N a with the c of the tiers' column pressure (``winkler_torsion_coefficient``, 0.5325 at d = 0.1 mm,
+    8/15 = 0.5333 to first order in d / R): 1.5 % at h = 0.1 mm (the lattice's ragged rim), 4 % for the seed's
+    121 nodes at h = 0.7 mm (measured 0.6 %, 0.3 %, 0.2 %: bundle, surface, seed)."""
+    scene = SCENES[tier]
+    ft = scene.tip()
+    states = twist(ft, scene, np.linspace(0.0, 5.0 * scene.slip_twist, 101)[1:])
+    s = states[-1]
+    assert s.nodes is not None and s.stick_ratio < 0.05
+    radius = np.hypot(s.nodes.position[:, 0], s.nodes.position[:, 1])
+    assert -s.torque_z == pytest.approx(MU * float(s.nodes.normal_force @ radius), rel=1e-2)
+    a = math.sqrt(2.0 * R * scene.depth - scene.depth**2)
+    c = winkler_torsion_coefficient(scene.depth)
+    assert -s.torque_z / (MU * s.normal_force * a) == pytest.approx(c, rel=0.015 if tier != "seed" else 0.04)
+    assert np.all(np.abs(s.force[:2]) < 1e-3 * MU * s.normal_force)  # a pure twist: no net shear
+
+
+@pytest.mark.parametrize("tier", PER_NODE)
+def test_the_stick_region_shrinks_from_the_rim_inward(tier: str) -> None:
+    """As the twist grows the stick ratio falls, every node stuck at a twist was stuck at every smaller one, and the
+    slipping nodes lie outside the stuck ones (an annulus, up to one node spacing of ragged boundary)."""
+    scene = SCENES[tier]
+    states = twist(scene.tip(), scene, np.linspace(0.0, 2.0 * scene.slip_twist, 41)[1:])
+    stuck_before = np.ones(states[0].n_contact, dtype=bool)
+    partial = 0
+    for s in states:
+        assert s.nodes is not None
+        stick = s.nodes.stick
+        assert not np.any(stick & ~stuck_before)
+        stuck_before = stick
+        if 0.0 < s.stick_ratio < 1.0:
+            partial += 1
+            r = np.hypot(s.nodes.position[:, 0], s.nodes.position[:, 1])
+            if np.any(stick[1:]):  # beyond the centre node
+                assert r[~stick].min() > r[stick].max() - 1.5 * scene.spacing
+    assert partial >= 3 and states[-1].stick_ratio < states[0].stick_ratio
+    ratios = [s.stick_ratio for s in states]
+    assert all(b <= a for a, b in itertools.pairwise(ratios))
+
+
+@pytest.mark.parametrize("tier", PER_NODE)
+def test_reversing_the_twist_closes_a_hysteresis_loop(tier: str) -> None:
+    """Twist to half the rim's slip twist (partial slip), back to minus that, and forward again: the contact sticks
+    again on each reversal (its first reversal step is stiffer than the last loading step), the torque at zero
+    twist on the way back keeps the sign of the unloading (the slipped annulus holds it), the loop encloses a
+    positive work (friction dissipates) and returns to its turning point (Masing's memory). The bundle tier, whose
+    Jenkins elements obey Masing's rule, follows T(psi1) - 2 T_virgin((psi1 - psi) / 2) to 1 %."""
+    scene = SCENES[tier]
+    p1 = 0.5 * scene.slip_twist
+    n = 20 if tier == "seed" else 40  # steps from zero to the turning point
+    out = np.linspace(0.0, p1, n + 1)[1:]
+    back = np.linspace(p1, -p1, 2 * n + 1)[1:]
+    again = np.linspace(-p1, p1, 2 * n + 1)[1:]
+    path = np.r_[out, back, again]
+    torque = np.array([-s.torque_z for s in twist(scene.tip(), scene, path)])
+    t_out, t_back, t_again = torque[:n], torque[n : 3 * n], torque[3 * n :]
+    assert 0.0 < t_out[-1] - t_out[-2] < (t_out[-1] - t_back[0])  # unloading restarts at the elastic stiffness
+    zero = n - 1  # back at psi = 0
+    assert back[zero] == pytest.approx(0.0, abs=1e-15)
+    assert t_back[zero] < 0.0  # the reverse-slipped annulus: the torque crosses zero before the twist does
+    loop = float(np.sum(0.5 * (torque[n:-1] + torque[n + 1 :]) * np.diff(path[n:])))
+    assert loop > 0.05 * t_out[-1] * p1  # the base's net work over the closed loop: dissipated
+    assert t_again[-1] == pytest.approx(t_out[-1], rel=0.02)
+    if tier == "bundle":
+        virgin = np.r_[0.0, t_out]
+        for j in range(0, 2 * n, 4):
+            x = 0.5 * (p1 - back[j])  # half the travel since the turn, a multiple of dpsi / 2
+            tv = np.interp(x, np.r_[0.0, out], virgin)
+            assert t_back[j] == pytest.approx(t_out[-1] - 2.0 * tv, abs=0.01 * t_out[-1])
