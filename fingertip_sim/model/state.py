@@ -104,6 +104,8 @@ class ContactState:
     # force is then not the base's: the stage pushes the base with inertial_force - force (None: massless).
     kinetic_energy: float = 0.0
     inertial_force: FloatArray | None = None
+    # ... and the moment of their m a about the yaw axis [N m]: the stage twists with inertial_torque - torque_z
+    inertial_torque: float = 0.0
 
     @property
     def normal_force(self) -> float:

@@ -157,6 +157,7 @@ def energy_margin(
     start: int,
     inertia: np.ndarray | None = None,
     stage_work: np.ndarray | None = None,
+    spin: np.ndarray | None = None,
 ) -> float:
     """min over steps of (stage work - stored energy change) / scale, from step ``start`` on.
 
@@ -164,7 +165,8 @@ def energy_margin(
     (``ContactState.inertial_force``); ``energy`` then counts their kinetic energy too. ``stage_work`` (K,):
     the stage's cumulative work as the tier integrates it between steps (an explicit tier's sub-steps, see
     ``_Checked``); without it the work is the trapezoidal rule on the base's force at the steps, and on its torque
-    about the yaw axis times ``_chord`` of the yaw step.
+    about the yaw axis times ``_chord`` of the yaw step. ``spin`` (K,): the moment of the masses' m a about that axis
+    (``ContactState.inertial_torque``), which the base's torque includes.
     """
     if stage_work is not None:
         work = stage_work[start:] - stage_work[start]
@@ -177,7 +179,8 @@ def energy_margin(
         steps = np.einsum("ij,ij->i", f_mid, dx)
         dpsi = np.diff(ts.stage[start:, 6])
         if np.any(dpsi != 0.0):  # the base twists against minus the plate's torque about the yaw axis
-            steps = steps - 0.5 * (ts.moment[start:-1, 2] + ts.moment[start + 1 :, 2]) * dpsi * _chord(dpsi)
+            t = -ts.moment[:, 2] if spin is None else spin - ts.moment[:, 2]
+            steps = steps + 0.5 * (t[start:-1] + t[start + 1 :]) * dpsi * _chord(dpsi)
         work = np.concatenate([[0.0], np.cumsum(steps)])
     de = energy[start:] - energy[start]
     scale = max(float(np.max(np.abs(energy[start:]))), float(np.max(np.abs(work))), 1e-300)
@@ -206,6 +209,7 @@ class _Checked:
         self.model = model
         self.energies: list[float] = []
         self.inertia: list[FloatArray] = []
+        self.spin: list[float] = []
         self.work: list[float] = []
 
     def step(self, stage: StageInput, dt: float) -> ContactState:
@@ -214,6 +218,7 @@ class _Checked:
             raise FloatingPointError(f"non-finite output at {stage}")
         self.energies.append(s.elastic_energy + s.kinetic_energy)
         self.inertia.append(np.zeros(3) if s.inertial_force is None else s.inertial_force)
+        self.spin.append(s.inertial_torque)
         work = getattr(self.model.solver, "work", None)
         if isinstance(work, float):
             self.work.append(work)
@@ -255,7 +260,8 @@ def run_cell(cell: Cell, tier: str, node_spacing: float) -> Outcome:
     energy = np.asarray(checked.energies)
     inertia = np.asarray(checked.inertia)
     ok = np.all(np.isfinite(energy))
-    margin = energy_margin(ts, energy, cell.press_steps - 1, inertia, checked.stage_work()) if ok else math.nan
+    spin = np.asarray(checked.spin)
+    margin = energy_margin(ts, energy, cell.press_steps - 1, inertia, checked.stage_work(), spin) if ok else math.nan
     problems = []
     if limit_ratio > 1.0 + LIMIT_RTOL:
         problems.append(f"friction limit exceeded (|F_t|/limit = {limit_ratio:.6g})")

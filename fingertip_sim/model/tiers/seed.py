@@ -616,6 +616,11 @@ class SeedSolver:
         self.substeps = n_sub
         state = s.output(stage, self.p, root, fn, friction, stuck, mats.area)
         self._energies(state, mats, nodes, root, rate, fn, f_kinetic, k_c)
+        # the moment of m a = f - (K u + C w) about the yaw axis
+        push = (mats.stiffness @ (self.p - root).ravel() + mats.damping @ (self.v - rate).ravel()).reshape(-1, 2)
+        arm = self.p - (stage.x, stage.y)
+        spin = float(np.sum(arm[:, 0] * push[:, 1] - arm[:, 1] * push[:, 0]))
+        state.inertial_torque = state.torque_z - spin
         return state
 
     def _energies(

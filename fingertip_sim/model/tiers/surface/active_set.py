@@ -131,6 +131,7 @@ class ActiveSetReference:
         m = mats.mass[0::2]
         inertia = np.zeros(3)
         inertia[:2] = m @ (v - self.v) / dt
+        accel = m[:, None] * (v - self.v) / dt
         self.v = v
         self.p = self.p + dt * v
         if self.rubber:
@@ -150,6 +151,8 @@ class ActiveSetReference:
         state.elastic_energy = energy
         state.kinetic_energy = 0.5 * float(m @ np.einsum("ij,ij->i", v, v))
         state.inertial_force = inertia
+        arm = self.p - (stage.x, stage.y)
+        state.inertial_torque = float(np.sum(arm[:, 0] * accel[:, 1] - arm[:, 1] * accel[:, 0]))
         return state
 
     def _solve(

@@ -48,6 +48,7 @@ from fingertip_sim.model.tiers.surface.layout import (
     T_KINETIC,
     T_MOMENT,
     T_N_STICK,
+    T_SPIN,
     T_STICK_AREA,
     W_FK,
     W_FN,
@@ -323,7 +324,7 @@ def _finish(
     stick_area = contact_area = 0.0
     n_stick = 0
     energy = normal_energy
-    i_x = i_y = kinetic = 0.0
+    i_x = i_y = i_z = kinetic = 0.0
     for i in range(n):
         vx = v[i, 0]
         vy = v[i, 1]
@@ -371,8 +372,11 @@ def _finish(
         m_y -= origin_z * fx + dx * f_n
         m_z += dx * fy - dy * fx
         m = mass[i]
-        i_x += m * (vx - v_old[i, 0])
-        i_y += m * (vy - v_old[i, 1])
+        ax = m * (vx - v_old[i, 0])
+        ay = m * (vy - v_old[i, 1])
+        i_x += ax
+        i_y += ay
+        i_z += dx * ay - dy * ax
         kinetic += 0.5 * m * (vx * vx + vy * vy)
     # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (a contact at rest adds zeros), and the cantilevers' and
     # membrane's energy 1/2 u^T K u from it
@@ -412,6 +416,7 @@ def _finish(
     totals[T_INERTIA] = i_x / dt
     totals[T_INERTIA + 1] = i_y / dt
     totals[T_KINETIC] = kinetic
+    totals[T_SPIN] = i_z / dt
     return energy
 
 

@@ -22,6 +22,7 @@ W_FN, W_FS, W_FK, W_LIMIT, W_VISC, W_KC, W_GX, W_GY, W_SPEED, W_TANGENT, W_ROWS 
 S_P, S_V, S_VOLD, S_ANCHOR, S_RPREV, S_ROOT, S_E0, S_FRIC, S_DROOT, S_OFFV, S_RHO, S_ROWS = range(12)
 O_POS, O_FN, O_FRICTION, O_DISP = 0, 3, 4, 6
 T_FORCE, T_MOMENT, T_STICK_AREA, T_CONTACT_AREA, T_N_STICK, T_INERTIA, T_KINETIC = 0, 3, 6, 7, 8, 9, 12
+T_SPIN = 13  # the moment of the nodes' m a about the yaw axis
 
 
 # The kernels' records (mjModel / mjData in spirit): the packed buffers above grouped by what they hold, so a kernel
@@ -64,7 +65,7 @@ class Data(NamedTuple):
     b: FloatArray  # (2 size,) the step's right-hand side
     hist: FloatArray  # Anderson history: residuals, then iterates
     nodes_out: FloatArray  # (size, 8) per-node outputs of the last step (O_*)
-    totals_out: FloatArray  # (13,) totals of the last step (T_*)
+    totals_out: FloatArray  # (14,) totals of the last step (T_*)
 
 
 class Levels(NamedTuple):

@@ -62,6 +62,7 @@ from fingertip_sim.model.tiers.surface.layout import (
     T_INERTIA,
     T_KINETIC,
     T_MOMENT,
+    T_SPIN,
     W_GX,
     W_ROWS,
     W_TANGENT,
@@ -116,7 +117,7 @@ class SurfaceSolver(ActiveSetReference):
         self._ku = np.zeros(2 * size)  # K (p - r) after the last step, updated (recomputed every 1024 steps)
         self._hist = np.empty(2 * (ANDERSON + 1) * 2 * size)  # Anderson history (residuals, iterates)
         self._out = np.zeros((size, 8))
-        self._totals = np.zeros(13)
+        self._totals = np.zeros(14)
         self._damped = lame[2] != 0.0 or lame[3] != 0.0
         self._origin_z = bundle.shape.base_height + config.sensor_height
         self.tissue_exponent = config.tissue_exponent
@@ -411,6 +412,7 @@ class SurfaceSolver(ActiveSetReference):
             elastic_energy=br[B_ENERGY],
             kinetic_energy=float(tot[T_KINETIC]),
             inertial_force=tot[T_INERTIA : T_INERTIA + 3],
+            inertial_torque=float(tot[T_SPIN]),
         )
 
     def _node_views(self, n: int) -> NodeArrays:
