@@ -1,4 +1,5 @@
-"""Planar motion of the contact: slides in y and twists about the plate normal (bundle, lumped), refusals."""
+"""Planar motion of the contact: slides in any direction and twists about the plate normal (lumped, bundle, surface,
+seed), refusals."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.state import ContactState, StageInput
 from fingertip_sim.model.tiers.lumped_planar import full_slip_coefficient, gross_slip_wrench, twist_virgin
+from fingertip_sim.model.tiers.seed import SeedSolver
 
 R, E, NU = 10e-3, 1.5e5, 0.49
 G = E / (2.0 * (1.0 + NU))
@@ -92,10 +94,16 @@ def test_combined_slide_and_twist_at_gross_slip(tier: str) -> None:
     assert s.torque_z == pytest.approx(tz, rel=0.02)
 
 
-@pytest.mark.parametrize("tier", ["bundle", "lumped"])
+@pytest.mark.parametrize("tier", ["bundle", "lumped", "surface"])
 def test_twist_never_creates_energy(tier: str) -> None:
-    """Twist, reverse, twist: the stage's trapezoidal work (torque about the axis) covers the energy change."""
-    ft = pressed(tier, 0.1e-3)
+    """Twist, reverse, twist: the stage's trapezoidal work (torque about the axis) covers the energy change in every
+    step. The surface tier massless (its nodes' inertial torque is not the plate's), without the membrane's viscosity
+    (backward Euler's viscous force flips at a reversal, which the trapezoid averages: 3e-4 of that step's work) and
+    solved to 1e-10 (at the default 1e-3 its stopping test leaves up to 1.6e-4 of a step's work): its co-rotating
+    elastic membrane and cantilevers then store what the stage puts in, less the friction's dissipation. At the
+    defaults the stability study's cumulative check, with the inertial torque, holds (test_stability_envelope.py)."""
+    kw = {"density": 0.0, "viscosity": 0.0, "surface_tolerance": 1e-10} if tier == "surface" else {}
+    ft = pressed(tier, 0.1e-3, **kw)
     prev = ft.step(StageInput(depth=D), DT)
     psis = np.r_[np.linspace(0, 0.06, 30), np.linspace(0.06, -0.03, 40), np.linspace(-0.03, 0.05, 40)]
     for a, b in itertools.pairwise(psis.tolist()):
@@ -306,3 +314,59 @@ def test_reversing_the_twist_closes_a_hysteresis_loop(tier: str) -> None:
             x = 0.5 * (p1 - back[j])  # half the travel since the turn, a multiple of dpsi / 2
             tv = np.interp(x, np.r_[0.0, out], virgin)
             assert t_back[j] == pytest.approx(t_out[-1] - 2.0 * tv, abs=0.01 * t_out[-1])
+
+
+def test_seed_twist_balances_its_work_with_the_frame_turn() -> None:
+    """The seed tier's own balance over a twist to gross slip and back (test_seed_energy.py's check): its stage work,
+    which counts the membrane's energy change when its rest lattice turns with the base, is the stored energy's change
+    plus the dissipation to the RK6 truncation (measured 6.5e-5 of the work; without the frame's turn 0.21), and never
+    less than the stored energy's change."""
+    ft = Fingertip(FingertipConfig(tier="seed", node_spacing=2e-3, viscosity=10.0, density=3000.0))
+    solver = ft.solver
+    assert isinstance(solver, SeedSolver)
+    dt = 1e-4
+    for k in range(1, 11):
+        st = ft.step(StageInput(depth=1e-3 * k / 10), dt)
+    rows = []
+    psi = 0.0
+    for k in range(1101):
+        if k:
+            w = 10.0 if k <= 800 else -10.0
+            psi += w * dt
+            st = ft.step(StageInput(depth=1e-3, psi=psi, omega=w), dt)
+        rows.append((solver.work, solver.dissipated, st.elastic_energy + st.kinetic_energy, st.stick_ratio))
+    a = np.array(rows)
+    work, lost, gained = (a[:, j] - a[0, j] for j in range(3))
+    assert a[:801, 3].min() < 0.2 and a[-1, 3] == 1.0  # slid (all but the centre node), stuck again on the way back
+    assert lost[-1] > 0.5 * work[-1] > 0.0
+    assert np.max(np.abs(work - gained - lost)) <= 2e-4 * work[-1]
+    assert np.min(work - gained) >= -1e-12 * work[-1]
+
+
+@pytest.mark.parametrize("tolerance", [1e-4, None])
+def test_surface_yaw_agrees_with_the_active_set_reference(tolerance: float | None) -> None:
+    """A slide and a twist together (to 1 and 2 times their Winkler slip values, through partial to gross slip) with
+    the Gauss-Seidel solve and the exact active-set one, both in the co-rotating frame: measured at tolerance 1e-4 RMS
+    1.4e-5 of the peak torque (largest 7.7e-5) and of the peak force (6.7e-5), at the default 1e-3 1.4e-4 (4.8e-4) and
+    1.7e-4 (5.9e-4), the stick ratios equal."""
+    curves = []
+    scene = Scene("surface", D, DT, 0.2e-3)
+    for solver in ("gauss_seidel", "active_set"):
+        kw: dict[str, object] = {"surface_solver": solver}
+        if tolerance is not None:
+            kw["surface_tolerance"] = tolerance
+        ft = scene.tip(**kw)
+        rows = []
+        for k in range(1, 61):
+            s = ft.step(StageInput(depth=D, x=scene.slip_distance * k / 60, psi=2.0 * scene.slip_twist * k / 60), DT)
+            rows.append((-s.torque_z, s.stick_ratio, s.force[0], s.force[1]))
+        curves.append(np.array(rows))
+    fast, ref = curves
+    assert ref[0, 1] > 0.9 and ref[-1, 1] == 0.0
+    tight = tolerance is not None
+    err_t = np.abs(fast[:, 0] - ref[:, 0]) / np.abs(ref[:, 0]).max()
+    err_f = np.hypot(*(fast[:, 2:] - ref[:, 2:]).T) / np.hypot(*ref[:, 2:].T).max()
+    for err in (err_t, err_f):
+        assert np.sqrt(np.mean(err**2)) < (5e-5 if tight else 5e-4)
+        assert np.max(err) < (5e-4 if tight else 5e-3)
+    assert np.max(np.abs(fast[:, 1] - ref[:, 1])) <= 1e-12

@@ -29,6 +29,9 @@ SEED_CELLS = (
     "speed = 0",
     "speed = 1 m/s",
     "dt = 1e-6 s",
+    "twist 5 rad/s",
+    "twist, reversal every step",
+    "twist, rubber friction",
 )
 
 
@@ -59,7 +62,8 @@ def test_seed_small_envelope_holds_with_its_energy_check() -> None:
             assert np.isfinite(o.energy_margin) and o.energy_margin >= -stability.ENERGY_RTOL
             assert o.limit_ratio <= 1.0 + stability.LIMIT_RTOL
     assert {n for n, o in outcomes.items() if o.status == "ok"} == {
-        "mu = 0", "depth = 0", "depth = 1e-9 m", "speed = 0", "speed = 1 m/s", "dt = 1e-6 s"
+        "mu = 0", "depth = 0", "depth = 1e-9 m", "speed = 0", "speed = 1 m/s", "dt = 1e-6 s", "twist 5 rad/s",
+        "twist, reversal every step", "twist, rubber friction",
     }  # fmt: skip
     assert outcomes["speed = 1 m/s"].limit_ratio == pytest.approx(0.8, rel=1e-3)  # it slid: mu_k / mu_s
     # What a user gets: the error with the default settings, naming the value that sets the bound ...
