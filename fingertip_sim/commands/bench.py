@@ -41,6 +41,10 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--render", type=Path, metavar="JSON", help="re-write the table and plots from a results.json of an earlier run"
     )
+    p.add_argument(
+        "--yaw-cost", action="store_true",
+        help=f"measure only the per-step cost of yaw and replace RESULTS.md's section '{YAW_SECTION}' (no sweep)",
+    )
     p.set_defaults(func=run)
 
 
@@ -83,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
         return render(args)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     args.numba_threads = os.environ["NUMBA_NUM_THREADS"]
+    if args.yaw_cost:
+        return write_yaw_cost(args)
     args.default_tolerance = DEFAULT_TOLERANCE
     tiers = [t for t in args.tiers.split(",") if t]
     out: Path = args.out
@@ -133,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
         step_us, n = tradeoff.sample_step_cost(FingertipConfig(tier=tier), 1e-3, steps=COST_ONLY[tier])
         ours[tier] = (step_us, math.nan, n)
     write_results(out, measurements, scaling, mj, ours, reference, args, time.time() - started)
+    write_yaw_cost(args)
     print(f"wrote {out / 'RESULTS.md'}")
     return 0
 
@@ -364,3 +371,56 @@ def plot_scaling(path: Path, scaling: list[tuple[str, int, float]]) -> None:
     ax.set(xscale="log", yscale="log", xlabel="contact nodes", ylabel="us per step", title="cost against node count")
     ax.legend()
     save_figure(fig, path)
+
+
+YAW_SECTION = "## Cost of yaw (default hemisphere, 1 ms step)"
+BENCH_PROFILE = {"depth": 1e-3, "dt": 1e-3, "press_time": 0.05, "speed": 5e-3, "slide_distance": 4.5e-3}
+
+
+def write_yaw_cost(args: argparse.Namespace) -> int:
+    """Measure ``tradeoff.yaw_costs`` on the MuJoCo comparison's scene and put its table in ``args.out``/RESULTS.md,
+    replacing that section (or appending it): the rest of the file stays as its own run wrote it."""
+    tiers = [t for t in args.tiers.split(",") if t]
+    quick = bool(args.quick)
+    load_before = os.getloadavg()
+    started = time.time()
+    profile = press_slide_profile(**BENCH_PROFILE)
+    sampled = {t: (1 if quick else COST_ONLY[t]) for t in tiers if t in COST_ONLY}
+    if quick:  # the tests: a short slide, a coarse seed
+        profile = profile[: 60]
+    rows = tradeoff.yaw_costs(tiers, profile, 1e-3, repeats=1 if quick else max(args.repeats, 5), sampled=sampled)
+    load_after = os.getloadavg()
+    base = {t: (s, b) for t, name, s, b, _ in rows if name == "no yaw"}
+    table = [
+        [t, name, n, s, f"{s / base[t][0]:.3g}", b, "—" if math.isnan(b) else f"{b / base[t][1]:.3g}"]
+        for t, name, s, b, n in rows
+    ]
+    command = "fingertip-sim bench --yaw-cost" + (" --quick" if quick else "") + (
+        f" --tiers {args.tiers}" if args.tiers != ",".join(TIERS) else "")
+    section = [
+        f"\n{YAW_SECTION}\n",
+        f"Produced by `{command}` in {time.time() - started:.0f} s ({platform.processor() or platform.machine()}, "
+        f"NUMBA_NUM_THREADS={args.numba_threads}; load average over 1 min {load_before[0]:.2f} before, "
+        f"{load_after[0]:.2f} after, on {os.cpu_count()} cores shared with other work). The scene of the MuJoCo "
+        "comparison (pressed 1 mm in 50 ms, slid 4.5 mm at 5 mm/s) at each tier's default configuration, three ways: "
+        "as it is; with the base held yawed by 0.1 rad throughout; and twisting at 1 rad/s while it slides (psi "
+        "changes every step). Per-step cost: "
+        + ("one run" if quick else f"the median of {max(args.repeats, 5)} runs")
+        + " stepped through `Fingertip.step` in a Python loop and through the batch path `Fingertip.run`; "
+        + "".join(f"`{t}`: the median of {n} sliding steps after a 5-step press (its explicit sub-steps), the held "
+                  "yaw not run (it turns the state every step, as the twist does). " for t, n in sampled.items())
+        + "The lumped tier's yawed contact runs its planar disc (a 48 x 64 quadrature, `tiers/lumped_planar.py`); "
+        "the surface tier turns its node state into the step's co-rotating frame only when psi changes.\n\n",
+        markdown_table(["tier", "motion", "contact nodes", "stepped us/step", "/ no yaw", "batch us/step", "/ no yaw"],
+                       table),
+    ]
+    path = args.out / "RESULTS.md"
+    args.out.mkdir(parents=True, exist_ok=True)
+    text = path.read_text() if path.exists() else ""
+    head, found, tail = text.partition(f"\n{YAW_SECTION}\n")
+    if found:  # drop the old section up to the next one
+        nxt = tail.find("\n## ")
+        tail = "" if nxt < 0 else tail[nxt:]
+    path.write_text(head.rstrip("\n") + "\n" + "".join(section) + tail)
+    print(f"wrote {YAW_SECTION!r} into {path}")
+    return 0

@@ -263,13 +263,18 @@ def per_step_costs(
     return float(np.median(stepped)) * 1e6, float(np.median(batch)) * 1e6, int(state.n_contact)
 
 
-def sample_step_cost(config: FingertipConfig, dt: float, *, steps: int, speed: float = 5e-3) -> tuple[float, int]:
-    """Median per-step cost [us] over ``steps`` sliding steps after a 5-step press to 1 mm, and the node count.
+def sample_step_cost(
+    config: FingertipConfig, dt: float, *, steps: int, speed: float = 5e-3, omega: float = 0.0
+) -> tuple[float, int]:
+    """Median per-step cost [us] over ``steps`` sliding steps after a 5-step press to 1 mm, and the node count;
+    ``omega`` [rad/s]: the slide twists too (``with_yaw``).
 
     For tiers too slow to run whole scenes in a bench (the explicit ``seed`` tier sub-steps at its
     stability bound): the cost is measured, the accuracy is not.
     """
     profile = press_slide_profile(depth=1e-3, dt=dt, press_time=5 * dt, speed=speed, slide_distance=steps * speed * dt)
+    if omega != 0.0:
+        profile = with_yaw(profile, dt, omega=omega)
     model = Fingertip(config)
     for stage in profile[:5]:
         model.step(stage, dt)
@@ -285,3 +290,43 @@ def loglog_slope(n: Sequence[float], cost: Sequence[float]) -> float:
     """Least-squares slope of log(cost) against log(n): 1 means linear growth."""
     slope, _ = np.polyfit(np.log(np.asarray(n, float)), np.log(np.asarray(cost, float)), 1)
     return float(slope)
+
+
+def with_yaw(profile: Sequence[StageInput], dt: float, *, psi: float = 0.0, omega: float = 0.0) -> list[StageInput]:
+    """``profile`` with the base yawed: held at ``psi`` throughout, or twisting at ``omega`` [rad/s] from the first
+    step that moves in the plane (the slide's start) on."""
+    out = []
+    turned = psi
+    moving = False
+    for stage in profile:
+        moving = moving or stage.x != 0.0 or stage.y != 0.0
+        rate = omega if moving else 0.0
+        turned += rate * dt
+        out.append(dataclasses.replace(stage, psi=turned, omega=rate))
+    return out
+
+
+# The yaw cost's motions: the bench slide as it is, with the base held turned, and twisting as it slides (the rim
+# then moves at about the slide's speed: 1 rad/s x 4.5 mm)
+YAW_MOTIONS = {"no yaw": {}, "held at psi = 0.1 rad": {"psi": 0.1}, "twisting at 1 rad/s": {"omega": 1.0}}
+
+
+def yaw_costs(
+    tiers: Sequence[str], profile: Sequence[StageInput], dt: float, *, repeats: int, sampled: dict[str, int]
+) -> list[tuple[str, str, float, float, int]]:
+    """Per-step cost of each tier at its default configuration for each of ``YAW_MOTIONS`` of ``profile``: rows
+    (tier, motion, stepped us, batch us, contact nodes) from ``per_step_costs``, or for the tiers in ``sampled``
+    (tier -> steps) ``sample_step_cost``'s median over that many sliding steps (batch nan)."""
+    rows = []
+    for tier in tiers:
+        config = FingertipConfig(tier=tier)
+        for name, yaw in YAW_MOTIONS.items():
+            if tier in sampled:
+                if "psi" in yaw:  # a held yaw costs what a twist does in these tiers: the state turned every step
+                    continue
+                us, n = sample_step_cost(config, dt, steps=sampled[tier], omega=yaw.get("omega", 0.0))
+                rows.append((tier, name, us, math.nan, n))
+                continue
+            stepped, batch, n = per_step_costs(config, with_yaw(profile, dt, **yaw), dt, repeats=repeats)
+            rows.append((tier, name, stepped, batch, n))
+    return rows

@@ -20,6 +20,23 @@ def test_bench_quick_writes_table_and_plots(tmp_path: Path) -> None:
         assert (tmp_path / png).stat().st_size > 5000
 
 
+def test_bench_yaw_cost_replaces_only_its_section(tmp_path: Path) -> None:
+    """``--yaw-cost`` measures no sweep: it writes the yaw-cost table into RESULTS.md, keeps the rest, and a second
+    run replaces that section instead of adding one."""
+    before = "# Speed-accuracy trade\nthe sweep's text\n\n## Cost against node count\nrows\n"
+    (tmp_path / "RESULTS.md").write_text(before)
+    for _ in range(2):
+        assert main(["bench", "--yaw-cost", "--quick", "--tiers", "lumped,bundle", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "RESULTS.md").read_text()
+    assert text.startswith("# Speed-accuracy trade\nthe sweep's text\n") and "## Cost against node count\nrows" in text
+    assert text.count("## Cost of yaw") == 1
+    assert "`fingertip-sim bench --yaw-cost --quick --tiers lumped,bundle`" in text
+    assert "load average" in text
+    for tier in ("lumped", "bundle"):
+        for motion in ("no yaw", "held at psi = 0.1 rad", "twisting at 1 rad/s"):
+            assert f"| {tier} | {motion} | 949 |" in text
+
+
 def test_pareto_front() -> None:
     pts = [(1.0, 0.5), (2.0, 0.1), (3.0, 0.2), (0.5, 0.9), (2.0, 0.05)]
     assert tradeoff.pareto_front(pts) == [3, 0, 4]

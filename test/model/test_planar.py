@@ -245,10 +245,11 @@ def test_a_slide_at_any_angle_is_the_x_slide_turned(tier: str) -> None:
 @pytest.mark.parametrize("tier", PER_NODE)
 def test_twist_at_gross_slip_is_c_mu_n_a(tier: str) -> None:
     """Twisted to 5 times the rim's slip twist: T = mu sum f_n,i |p_i| of the nodes (the per-node friction laws, all
-    sliding on circles; 1e-3: the centre node sticks, the sliding ones trail their roots) and the continuum
-    T = c mu N a with the c of the tiers' column pressure (``winkler_torsion_coefficient``, 0.5325 at d = 0.1 mm,
-    8/15 = 0.5333 to first order in d / R): 1.5 % at h = 0.1 mm (the lattice's ragged rim), 4 % for the seed's
-    121 nodes at h = 0.7 mm (measured 0.6 %, 0.3 %, 0.2 %: bundle, surface, seed)."""
+    sliding on circles) to 1 % (measured 0.47 % for the bundle, whose sliding nodes trail their roots on a chord and
+    a few inner ones still stick; 5.6e-7 surface, 6.0e-5 seed), and the continuum T = c mu N a with the c of the
+    tiers' column pressure (``winkler_torsion_coefficient``: 0.5341 at d = 0.1 mm, 0.5413 at 1 mm, -> 8/15 as
+    d / R -> 0) to 1.5 % at h = 0.1 mm (the lattice's ragged rim), 4 % for the seed's 121 nodes at h = 0.7 mm
+    (measured 0.63 %, 0.026 %, 0.028 %: bundle, surface, seed)."""
     scene = SCENES[tier]
     ft = scene.tip()
     states = twist(ft, scene, np.linspace(0.0, 5.0 * scene.slip_twist, 101)[1:])
