@@ -29,6 +29,10 @@ membrane's and the friction's viscosity, the CSM multipliers' work on the stuck 
 released on breaking free): ``SeedSolver.balance``, ``work``, ``dissipated``. Their balance against the
 stored energy's change is tested (test/model/test_seed_energy.py); the stability study uses ``work``, since
 the force sampled once per step aliases the undamped sub-step oscillations.
+
+Yaw (psi about the plate normal, hemisphere): a step runs in the frame co-rotating with the base, where the
+membrane's rest lattice is the unturned one (``_step_yawed``); the turn of that frame between steps changes the
+membrane's stored energy at a fixed state, which is the base's work and is counted in ``work``.
 """
 
 from __future__ import annotations

@@ -40,6 +40,8 @@ A's diagonal). The fingerpad runs through ``fingerpad_path.FingerpadPath`` (live
 with this solver as its kernel: one mesh of the whole lattice, and per orientation its gap order's node rows,
 prefix membrane and coarse levels (``FingerpadMesh``, cached); a switch carries the node state by lattice cell.
 The apparent area with ``shear_area_reduction`` is the bundle tier's a (1 - beta (u/l0)^2), u = p - r.
+Yaw (psi about the plate normal, hemisphere): each step is solved in the frame co-rotating with the base, where the
+membrane's rest lattice is the unturned one, so K and C act on the deflection turned into it (``kernel.advance``).
 
 The package, one module per stage:
 

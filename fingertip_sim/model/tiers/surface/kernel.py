@@ -73,7 +73,8 @@ _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of
 
 
 class Pose(NamedTuple):
-    """In: the base of one step: depth and the in-plane translation and rotation of the roots."""
+    """In: the base of one step: depth and the in-plane translation and rotation of the roots (in the step's frame,
+    co-rotating with the yaw: ``advance``)."""
 
     depth: float  # [m]
     x: float  # [m]
@@ -469,8 +470,12 @@ def advance(
     """Steps k0, k0 + 1, ... of ``stages`` while the contact set is the first n nodes (``build_system``'s);
     returns the first row not done. Row k of ``batch_out`` gets the step's outputs (``BATCH_COLUMNS``),
     ``data.nodes_out`` and ``data.totals_out`` those of the last step; ``carry`` (``layout.CARRY``) the state
-    between calls (last theta, steps since ``ku`` was recomputed, contact size of the state, the depth's load);
-    ``stats`` (``layout.SOLVER_STATS``) the sweep counts."""
+    between calls (last theta, steps since ``ku`` was recomputed, contact size of the state, the depth's load, the
+    yaw whose frame the state is in); ``stats`` (``layout.SOLVER_STATS``) the sweep counts.
+
+    Yaw (column 6 of (K, 8) rows): a step is solved in the frame co-rotating with its psi, where the membrane's rest
+    lattice is the unturned one (the blocks stay), the translation is R(-psi) (x, y) and the plate is at rest; the
+    state is turned into it when psi changes (then K (p - r) is recomputed), and the outputs back to the plate."""
     dt = settings.dt
     rubber = settings.rubber
     damped = settings.damped

@@ -320,8 +320,8 @@ class SurfaceSolver(ActiveSetReference):
         return self._shear_reduced(self._step_fast(stage, dt, n), self._nodes[N_L0, :n])
 
     def run(self, stages: FloatArray, dt: float) -> BatchOutputs:
-        """K steps (rows of depth, x, y, vx, vy, theta) in one kernel call per contact set: the same results as
-        K calls of ``step``."""
+        """K steps (rows of depth, x, y, vx, vy, theta, psi, omega) in one kernel call per contact set: the same
+        results as K calls of ``step``."""
         dt = check_dt(dt)
         arr = np.ascontiguousarray(stages, dtype=np.float64)
         count = arr.shape[0]
