@@ -390,10 +390,11 @@ def write_yaw_cost(args: argparse.Namespace) -> int:
         profile = profile[: 60]
     rows = tradeoff.yaw_costs(tiers, profile, 1e-3, repeats=1 if quick else max(args.repeats, 5), sampled=sampled)
     load_after = os.getloadavg()
-    base = {t: (s, b) for t, name, s, b, _ in rows if name == "no yaw"}
+    base = {t: (s, b) for t, name, s, b, _, _ in rows if name == "no yaw"}
     table = [
-        [t, name, n, s, f"{s / base[t][0]:.3g}", b, "—" if math.isnan(b) else f"{b / base[t][1]:.3g}"]
-        for t, name, s, b, n in rows
+        [t, name, n, s, f"{s / base[t][0]:.3g}", b, "—" if math.isnan(b) else f"{b / base[t][1]:.3g}",
+         "—" if sweeps is None else sweeps]
+        for t, name, s, b, n, sweeps in rows
     ]
     command = "fingertip-sim bench --yaw-cost" + (" --quick" if quick else "") + (
         f" --tiers {args.tiers}" if args.tiers != ",".join(TIERS) else "")
@@ -410,9 +411,12 @@ def write_yaw_cost(args: argparse.Namespace) -> int:
         + "".join(f"`{t}`: the median of {n} sliding steps after a 5-step press (its explicit sub-steps), the held "
                   "yaw not run (it turns the state every step, as the twist does). " for t, n in sampled.items())
         + "The lumped tier's yawed contact runs its planar disc (a 48 x 64 quadrature, `tiers/lumped_planar.py`); "
-        "the surface tier turns its node state into the step's co-rotating frame only when psi changes.\n\n",
-        markdown_table(["tier", "motion", "contact nodes", "stepped us/step", "/ no yaw", "batch us/step", "/ no yaw"],
-                       table),
+        "the surface tier turns its node state into the step's co-rotating frame only when psi changes, and its "
+        "cost follows its Gauss-Seidel sweeps over the run (last column): a twisting contact slides in every "
+        "direction. The seed tier's sub-step is set by its sliding friction's damping at a tenth of the base's "
+        "speed, which a twist's rim speed raises.\n\n",
+        markdown_table(["tier", "motion", "contact nodes", "stepped us/step", "/ no yaw", "batch us/step", "/ no yaw",
+                        "surface sweeps"], table),
     ]
     path = args.out / "RESULTS.md"
     args.out.mkdir(parents=True, exist_ok=True)

@@ -313,11 +313,12 @@ YAW_MOTIONS = {"no yaw": {}, "held at psi = 0.1 rad": {"psi": 0.1}, "twisting at
 
 def yaw_costs(
     tiers: Sequence[str], profile: Sequence[StageInput], dt: float, *, repeats: int, sampled: dict[str, int]
-) -> list[tuple[str, str, float, float, int]]:
+) -> list[tuple[str, str, float, float, int, int | None]]:
     """Per-step cost of each tier at its default configuration for each of ``YAW_MOTIONS`` of ``profile``: rows
-    (tier, motion, stepped us, batch us, contact nodes) from ``per_step_costs``, or for the tiers in ``sampled``
-    (tier -> steps) ``sample_step_cost``'s median over that many sliding steps (batch nan)."""
-    rows = []
+    (tier, motion, stepped us, batch us, contact nodes, solver sweeps of the run) from ``per_step_costs``, or for
+    the tiers in ``sampled`` (tier -> steps) ``sample_step_cost``'s median over that many sliding steps (batch nan);
+    sweeps: the surface tier's Gauss-Seidel sweeps over one stepped run (``sweeps_total``), else None."""
+    rows: list[tuple[str, str, float, float, int, int | None]] = []
     for tier in tiers:
         config = FingertipConfig(tier=tier)
         for name, yaw in YAW_MOTIONS.items():
@@ -325,8 +326,15 @@ def yaw_costs(
                 if "psi" in yaw:  # a held yaw costs what a twist does in these tiers: the state turned every step
                     continue
                 us, n = sample_step_cost(config, dt, steps=sampled[tier], omega=yaw.get("omega", 0.0))
-                rows.append((tier, name, us, math.nan, n))
+                rows.append((tier, name, us, math.nan, n, None))
                 continue
-            stepped, batch, n = per_step_costs(config, with_yaw(profile, dt, **yaw), dt, repeats=repeats)
-            rows.append((tier, name, stepped, batch, n))
+            motion = with_yaw(profile, dt, **yaw)
+            stepped, batch, n = per_step_costs(config, motion, dt, repeats=repeats)
+            sweeps: int | None = None
+            if tier == "surface":  # where the cost goes: the solve's sweeps, deterministic
+                model = Fingertip(config)
+                for stage in motion:
+                    model.step(stage, dt)
+                sweeps = int(getattr(model.solver, "sweeps_total"))  # noqa: B009 (not on the Solver protocol)
+            rows.append((tier, name, stepped, batch, n, sweeps))
     return rows
