@@ -78,6 +78,11 @@ def render(args: argparse.Namespace) -> int:
     args.default_tolerance = raw.get("surface_default_tolerance", DEFAULT_TOLERANCE)
     scaling = [tuple(row) for row in raw["scaling"]]
     write_results(args.out, ms, scaling, mj, ours, tradeoff.Variant(**raw["reference"]), args, raw["elapsed_s"])  # type: ignore[arg-type]
+    if raw.get("yaw_cost"):  # the section, and its record in the results.json just written
+        put_yaw_section(args.out / "RESULTS.md", raw["yaw_cost"])
+        again = json.loads((args.out / "results.json").read_text())
+        again["yaw_cost"] = raw["yaw_cost"]
+        (args.out / "results.json").write_text(json.dumps(again, indent=1, default=float))
     print(f"wrote {args.out / 'RESULTS.md'} from {args.render}")
     return 0
 
@@ -139,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
         step_us, n = tradeoff.sample_step_cost(FingertipConfig(tier=tier), 1e-3, steps=COST_ONLY[tier])
         ours[tier] = (step_us, math.nan, n)
     write_results(out, measurements, scaling, mj, ours, reference, args, time.time() - started)
-    write_yaw_cost(args)
+    write_yaw_cost(args)  # its own section, kept in results.json
     print(f"wrote {out / 'RESULTS.md'}")
     return 0
 
@@ -379,7 +384,8 @@ BENCH_PROFILE = {"depth": 1e-3, "dt": 1e-3, "press_time": 0.05, "speed": 5e-3, "
 
 def write_yaw_cost(args: argparse.Namespace) -> int:
     """Measure ``tradeoff.yaw_costs`` on the MuJoCo comparison's scene and put its table in ``args.out``/RESULTS.md,
-    replacing that section (or appending it): the rest of the file stays as its own run wrote it."""
+    replacing that section (or appending it): the rest of the file stays as its own run wrote it. The measurement is
+    kept in results.json too (``yaw_cost``), so that ``--render`` writes the section again."""
     tiers = [t for t in args.tiers.split(",") if t]
     quick = bool(args.quick)
     load_before = os.getloadavg()
@@ -387,29 +393,49 @@ def write_yaw_cost(args: argparse.Namespace) -> int:
     profile = press_slide_profile(**BENCH_PROFILE)
     sampled = {t: (1 if quick else COST_ONLY[t]) for t in tiers if t in COST_ONLY}
     if quick:  # the tests: a short slide, a coarse seed
-        profile = profile[: 60]
-    rows = tradeoff.yaw_costs(tiers, profile, 1e-3, repeats=1 if quick else max(args.repeats, 5), sampled=sampled)
-    load_after = os.getloadavg()
-    base = {t: (s, b) for t, name, s, b, _, _ in rows if name == "no yaw"}
+        profile = profile[:60]
+    repeats = 1 if quick else max(args.repeats, 5)
+    rows = tradeoff.yaw_costs(tiers, profile, 1e-3, repeats=repeats, sampled=sampled)
+    command = "fingertip-sim bench --yaw-cost" + (" --quick" if quick else "") + (
+        f" --tiers {args.tiers}" if args.tiers != ",".join(TIERS) else "")
+    run = {
+        "rows": rows, "command": command, "elapsed_s": time.time() - started, "load": [load_before[0],
+        os.getloadavg()[0]], "cores": os.cpu_count(), "machine": platform.processor() or platform.machine(),
+        "numba_threads": args.numba_threads, "repeats": repeats, "quick": quick, "sampled": sampled,
+    }  # fmt: skip
+    args.out.mkdir(parents=True, exist_ok=True)
+    put_yaw_section(args.out / "RESULTS.md", run)
+    raw_path = args.out / "results.json"
+    if raw_path.exists():
+        raw = json.loads(raw_path.read_text())
+        raw["yaw_cost"] = run
+        raw_path.write_text(json.dumps(raw, indent=1, default=float))
+    print(f"wrote {YAW_SECTION!r} into {args.out / 'RESULTS.md'}")
+    return 0
+
+
+def put_yaw_section(path: Path, run: dict[str, Any]) -> None:
+    """The yaw-cost section of ``run`` (``write_yaw_cost``'s record) in the markdown file ``path``, in place of the
+    one it has, or appended."""
+    rows = [tuple(r) for r in run["rows"]]
+    base = {r[0]: (r[2], r[3]) for r in rows if r[1] == "no yaw"}
     table = [
         [t, name, n, s, f"{s / base[t][0]:.3g}", b, "—" if math.isnan(b) else f"{b / base[t][1]:.3g}",
          "—" if sweeps is None else sweeps]
         for t, name, s, b, n, sweeps in rows
     ]
-    command = "fingertip-sim bench --yaw-cost" + (" --quick" if quick else "") + (
-        f" --tiers {args.tiers}" if args.tiers != ",".join(TIERS) else "")
     section = [
         f"\n{YAW_SECTION}\n",
-        f"Produced by `{command}` in {time.time() - started:.0f} s ({platform.processor() or platform.machine()}, "
-        f"NUMBA_NUM_THREADS={args.numba_threads}; load average over 1 min {load_before[0]:.2f} before, "
-        f"{load_after[0]:.2f} after, on {os.cpu_count()} cores shared with other work). The scene of the MuJoCo "
+        f"Produced by `{run['command']}` in {run['elapsed_s']:.0f} s ({run['machine']}, "
+        f"NUMBA_NUM_THREADS={run['numba_threads']}; load average over 1 min {run['load'][0]:.2f} before, "
+        f"{run['load'][1]:.2f} after, on {run['cores']} cores shared with other work). The scene of the MuJoCo "
         "comparison (pressed 1 mm in 50 ms, slid 4.5 mm at 5 mm/s) at each tier's default configuration, three ways: "
         "as it is; with the base held yawed by 0.1 rad throughout; and twisting at 1 rad/s while it slides (psi "
         "changes every step). Per-step cost: "
-        + ("one run" if quick else f"the median of {max(args.repeats, 5)} runs")
+        + ("one run" if run["quick"] else f"the median of {run['repeats']} runs")
         + " stepped through `Fingertip.step` in a Python loop and through the batch path `Fingertip.run`; "
         + "".join(f"`{t}`: the median of {n} sliding steps after a 5-step press (its explicit sub-steps), the held "
-                  "yaw not run (it turns the state every step, as the twist does). " for t, n in sampled.items())
+                  "yaw not run (it turns the state every step, as the twist does). " for t, n in run["sampled"].items())
         + "The lumped tier's yawed contact runs its planar disc (a 48 x 64 quadrature, `tiers/lumped_planar.py`); "
         "the surface tier turns its node state into the step's co-rotating frame only when psi changes, and its "
         "cost follows its Gauss-Seidel sweeps over the run (last column): a twisting contact slides in every "
@@ -418,13 +444,9 @@ def write_yaw_cost(args: argparse.Namespace) -> int:
         markdown_table(["tier", "motion", "contact nodes", "stepped us/step", "/ no yaw", "batch us/step", "/ no yaw",
                         "surface sweeps"], table),
     ]
-    path = args.out / "RESULTS.md"
-    args.out.mkdir(parents=True, exist_ok=True)
     text = path.read_text() if path.exists() else ""
     head, found, tail = text.partition(f"\n{YAW_SECTION}\n")
     if found:  # drop the old section up to the next one
         nxt = tail.find("\n## ")
         tail = "" if nxt < 0 else tail[nxt:]
     path.write_text(head.rstrip("\n") + "\n" + "".join(section) + tail)
-    print(f"wrote {YAW_SECTION!r} into {path}")
-    return 0
