@@ -371,3 +371,22 @@ def test_surface_yaw_agrees_with_the_active_set_reference(tolerance: float | Non
         assert np.sqrt(np.mean(err**2)) < (5e-5 if tight else 5e-4)
         assert np.max(err) < (5e-4 if tight else 5e-3)
     assert np.max(np.abs(fast[:, 1] - ref[:, 1])) <= 1e-12
+
+
+def test_the_active_set_reference_follows_a_reversal_from_gross_slip() -> None:
+    """Slid to twice the gross-slip distance and back past the start: the reference sticks again on the reversal as the
+    Gauss-Seidel solve does (it used to hit its 100-pass cap there and jump to reverse gross slip, a sliding node's
+    old velocity as the first iterate; it now starts such a node at rest). Measured RMS 7.7e-6 of the peak force,
+    largest 4.9e-5, the stick ratios equal."""
+    scene = Scene("surface", D, DT, 0.2e-3)
+    xs = np.r_[np.linspace(0.0, 2.0, 41)[1:], np.linspace(2.0, -1.0, 61)[1:]] * scene.slip_distance
+    curves = []
+    for solver in ("gauss_seidel", "active_set"):
+        ft = scene.tip(surface_solver=solver, surface_tolerance=1e-4)
+        curves.append(np.array([[s.force[0], s.stick_ratio] for s in
+                                (ft.step(StageInput(depth=D, x=float(x)), DT) for x in xs)]))
+    fast, ref = curves
+    assert ref[39, 1] == 0.0 and ref[40, 1] > 0.9 and ref[-1, 1] == 0.0  # gross, stuck again, gross the other way
+    err = np.abs(fast[:, 0] - ref[:, 0]) / np.abs(ref[:, 0]).max()
+    assert np.sqrt(np.mean(err**2)) < 5e-5 and np.max(err) < 5e-4
+    assert np.max(np.abs(fast[:, 1] - ref[:, 1])) <= 1e-12

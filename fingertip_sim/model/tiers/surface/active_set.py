@@ -125,8 +125,11 @@ class ActiveSetReference:
         # Rubber: the contact spring of the elastic slip, reaching the limit at gamma_crit.
         k_c = f_static / s.friction.elastic_slip if self.rubber else np.zeros(n)
 
+        # a node sliding against its root's motion (the stage reversed) starts the iteration at rest, as in the fast
+        # solve's warm start: from its old velocity the split did not converge (100 passes) on a reversal
+        against = np.einsum("ij,ij->i", self.v, root - self.root_prev) < 0.0
         v, friction, stuck = self._solve(
-            n, dt, system, b, stuck_prev, f_static, f_kinetic, visc, k_c, self.p, self.anchor
+            n, dt, system, b, stuck_prev, f_static, f_kinetic, visc, k_c, self.p, self.anchor, against
         )
         m = mats.mass[0::2]
         inertia = np.zeros(3)
@@ -168,6 +171,7 @@ class ActiveSetReference:
         k_c: FloatArray,
         p0: FloatArray,
         anchor: FloatArray,
+        at_rest: BoolArray | None = None,
     ) -> tuple[FloatArray, FloatArray, BoolArray]:
         """Active-set fixed point of the per-node friction complementarity problem for one step.
 
@@ -191,6 +195,8 @@ class ActiveSetReference:
         v = self.v.copy()
         if not self.rubber:
             v[stuck] = 0.0
+        if at_rest is not None:
+            v[at_rest] = 0.0
         capacity = max(float(np.sum(f_static)), 1e-300)
         a_ref = system.a_ref
         hold = np.empty((n, 2))
