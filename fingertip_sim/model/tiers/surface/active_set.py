@@ -13,7 +13,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit
 
-from fingertip_sim.model.membrane import ContactMatrices, ContactSurface, resize
+from fingertip_sim.model.membrane import ContactMatrices, ContactSurface, resize, turn, turn_state, yaw_frame
 from fingertip_sim.model.state import BoolArray, ContactState, FloatArray, StageInput
 
 _MAX_ACTIVE_SET_ITERATIONS = 100
@@ -127,7 +127,19 @@ class ActiveSetReference:
         return got
 
     def _step_reference(self, stage: StageInput, dt: float, n: int) -> ContactState:
-        """One step with the exact active-set solve (``surface_solver = "active_set"``), the reference."""
+        """One step with the exact active-set solve (``surface_solver = "active_set"``), the reference.
+
+        A yawed step is solved in the frame co-rotating with its psi (``membrane.yaw_frame``, as the fast kernel):
+        the state, kept in the plate frame, is turned in and the results back out.
+        """
+        if stage.psi != 0.0:
+            inside, cp, sn = yaw_frame(stage)
+            self.p, self.v = turn(self.p, cp, -sn), turn(self.v, cp, -sn)
+            self.anchor, self.root_prev = turn(self.anchor, cp, -sn), turn(self.root_prev, cp, -sn)
+            state = self._step_reference(inside, dt, n)
+            self.p, self.v = turn(self.p, cp, sn), turn(self.v, cp, sn)
+            self.anchor, self.root_prev = turn(self.anchor, cp, sn), turn(self.root_prev, cp, sn)
+            return turn_state(state, cp, sn)
         s = self.surface
         nodes = s.bundle.order[:n]
         root = s.roots(nodes, stage)
@@ -158,12 +170,16 @@ class ActiveSetReference:
         # Rubber: the contact spring of the elastic slip, reaching the limit at gamma_crit.
         k_c = f_static / s.friction.elastic_slip if self.rubber else np.zeros(n)
 
+        # a node sliding against its root's motion (the stage reversed) starts the iteration at rest, as in the fast
+        # solve's warm start: from its old velocity the split did not converge (100 passes) on a reversal
+        against = np.einsum("ij,ij->i", self.v, root - self.root_prev) < 0.0
         v, friction, stuck = self._solve(
-            n, dt, system, b, stuck_prev, f_static, f_kinetic, visc, k_c, self.p, self.anchor
+            n, dt, system, b, stuck_prev, f_static, f_kinetic, visc, k_c, self.p, self.anchor, against
         )
         m = mats.mass[0::2]
         inertia = np.zeros(3)
         inertia[:2] = m @ (v - self.v) / dt
+        accel = m[:, None] * (v - self.v) / dt
         self.v = v
         self.p = self.p + dt * v
         if self.rubber:
@@ -183,6 +199,8 @@ class ActiveSetReference:
         state.elastic_energy = energy
         state.kinetic_energy = 0.5 * float(m @ np.einsum("ij,ij->i", v, v))
         state.inertial_force = inertia
+        arm = self.p - (stage.x, stage.y)
+        state.inertial_torque = float(np.sum(arm[:, 0] * accel[:, 1] - arm[:, 1] * accel[:, 0]))
         return state
 
     def _solve(
@@ -198,6 +216,7 @@ class ActiveSetReference:
         k_c: FloatArray,
         p0: FloatArray,
         anchor: FloatArray,
+        at_rest: BoolArray | None = None,
     ) -> tuple[FloatArray, FloatArray, BoolArray]:
         """Active-set fixed point of the per-node friction complementarity problem for one step.
 
@@ -220,6 +239,8 @@ class ActiveSetReference:
         v = self.v.copy()
         if not self.rubber:
             v[stuck] = 0.0
+        if at_rest is not None:
+            v[at_rest] = 0.0
         capacity = max(float(np.sum(f_static)), 1e-300)
         rows = Rows(a_full.indptr, a_full.indices, a_full.data, system.d_xx, system.d_xy, system.d_yy, system.a_ref)
         step = Step(b, f_kinetic, k_c, p0, anchor, dt, self.rubber)

@@ -48,6 +48,7 @@ from fingertip_sim.model.tiers.surface.layout import (
     T_KINETIC,
     T_MOMENT,
     T_N_STICK,
+    T_SPIN,
     T_STICK_AREA,
     W_FK,
     W_FN,
@@ -72,7 +73,8 @@ _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of
 
 
 class Pose(NamedTuple):
-    """In: the base of one step: depth and the in-plane translation and rotation of the roots."""
+    """In: the base of one step: depth and the in-plane translation and rotation of the roots (in the step's frame,
+    co-rotating with the yaw: ``advance``)."""
 
     depth: float  # [m]
     x: float  # [m]
@@ -323,7 +325,7 @@ def _finish(
     stick_area = contact_area = 0.0
     n_stick = 0
     energy = normal_energy
-    i_x = i_y = kinetic = 0.0
+    i_x = i_y = i_z = kinetic = 0.0
     for i in range(n):
         vx = v[i, 0]
         vy = v[i, 1]
@@ -371,8 +373,11 @@ def _finish(
         m_y -= origin_z * fx + dx * f_n
         m_z += dx * fy - dy * fx
         m = mass[i]
-        i_x += m * (vx - v_old[i, 0])
-        i_y += m * (vy - v_old[i, 1])
+        ax = m * (vx - v_old[i, 0])
+        ay = m * (vy - v_old[i, 1])
+        i_x += ax
+        i_y += ay
+        i_z += dx * ay - dy * ax
         kinetic += 0.5 * m * (vx * vx + vy * vy)
     # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (a contact at rest adds zeros), and the cantilevers' and
     # membrane's energy 1/2 u^T K u from it
@@ -412,7 +417,37 @@ def _finish(
     totals[T_INERTIA] = i_x / dt
     totals[T_INERTIA + 1] = i_y / dt
     totals[T_KINETIC] = kinetic
+    totals[T_SPIN] = i_z / dt
     return energy
+
+
+@njit(cache=True, nogil=True)
+def _turn_state(m: int, angle: float, st: FloatArray) -> None:
+    """Rotate every vector row of the first m nodes' state by ``angle``: into the frame of another yaw."""
+    c = math.cos(angle)
+    s = math.sin(angle)
+    for r in range(st.shape[0]):
+        for i in range(m):
+            x = st[r, i, 0]
+            y = st[r, i, 1]
+            st[r, i, 0] = c * x - s * y
+            st[r, i, 1] = s * x + c * y
+
+
+@njit(cache=True, nogil=True)
+def _turn_outputs(m: int, c: float, s: float, totals: FloatArray, out: FloatArray) -> None:
+    """Rotate the totals' planar vectors and the first m nodes' outputs by (cos, sin) = (c, s): frame to plate."""
+    for j in (T_FORCE, T_MOMENT, T_INERTIA):
+        x = totals[j]
+        y = totals[j + 1]
+        totals[j] = c * x - s * y
+        totals[j + 1] = s * x + c * y
+    for i in range(m):
+        for j in (O_POS, O_FRICTION, O_DISP):
+            x = out[i, j]
+            y = out[i, j + 1]
+            out[i, j] = c * x - s * y
+            out[i, j + 1] = s * x + c * y
 
 
 @njit(cache=True, nogil=True)
@@ -435,8 +470,12 @@ def advance(
     """Steps k0, k0 + 1, ... of ``stages`` while the contact set is the first n nodes (``build_system``'s);
     returns the first row not done. Row k of ``batch_out`` gets the step's outputs (``BATCH_COLUMNS``),
     ``data.nodes_out`` and ``data.totals_out`` those of the last step; ``carry`` (``layout.CARRY``) the state
-    between calls (last theta, steps since ``ku`` was recomputed, contact size of the state, the depth's load);
-    ``stats`` (``layout.SOLVER_STATS``) the sweep counts."""
+    between calls (last theta, steps since ``ku`` was recomputed, contact size of the state, the depth's load, the
+    yaw whose frame the state is in); ``stats`` (``layout.SOLVER_STATS``) the sweep counts.
+
+    Yaw (column 6 of (K, 8) rows): a step is solved in the frame co-rotating with its psi, where the membrane's rest
+    lattice is the unturned one (the blocks stay), the translation is R(-psi) (x, y) and the plate is at rest; the
+    state is turned into it when psi changes (then K (p - r) is recomputed), and the outputs back to the plate."""
     dt = settings.dt
     rubber = settings.rubber
     damped = settings.damped
@@ -454,6 +493,9 @@ def advance(
     hist_f = hist[: span * two_n].reshape((span, two_n))
     hist_g = hist[span * two_n : 2 * span * two_n].reshape((span, two_n))
     v = st[S_V, :n]
+    yaw_columns = stages.shape[1] > 6  # (K, 6) rows carry no yaw
+    cps = 1.0
+    sps = 0.0
     # the solve's problem and iterate: views of the first n nodes, the same for every step of this contact set
     problem = Problem(
         system.ncol, system.off_diagonal[0], system.diagonal[0], system.eig, system.cmap, data.b[:two_n],
@@ -471,6 +513,15 @@ def advance(
         theta = stages[k, 5]
         n_state = c.n_state
         n_prev = min(n_state, n)
+        psi = stages[k, 6] if yaw_columns else 0.0
+        turned = psi != c.psi
+        if turned:  # the carried state into this step's co-rotating frame; K (p - r) is recomputed
+            _turn_state(n_prev, c.psi - psi, st)
+            c.psi = psi
+        if psi != 0.0:  # the base's translation in that frame (the yaw axis stays the origin)
+            cps = math.cos(psi)
+            sps = math.sin(psi)
+            sx, sy = cps * sx + sps * sy, cps * sy - sps * sx
         if theta != 0.0:
             cth = math.cos(theta)
             sth = math.sin(theta)
@@ -482,7 +533,7 @@ def advance(
         # step's minus k_t times it, and C r' = 0 (no sparse products here).
         fresh = c.fresh + 1
         c.fresh = fresh % 1024
-        same = n_prev == n and n_state == n and theta == c.theta and fresh % 1024 != 0
+        same = n_prev == n and n_state == n and theta == c.theta and fresh % 1024 != 0 and not turned
         same_load = n_state == n and depth == c.depth
         capacity, normal_energy = _prepare(
             n, n_prev, pose, damped and not same, same, same_load, settings, system, data, carry
@@ -508,6 +559,8 @@ def advance(
             system, data,
         )  # fmt: skip
         c.n_state = n
+        if psi != 0.0:  # the outputs back into the plate frame
+            _turn_outputs(n if last else 0, cps, sps, totals, data.nodes_out)
         row = batch_out[k]
         for q in range(3):
             row[B_FORCE + q] = totals[T_FORCE + q]

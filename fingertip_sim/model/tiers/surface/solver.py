@@ -62,6 +62,7 @@ from fingertip_sim.model.tiers.surface.layout import (
     T_INERTIA,
     T_KINETIC,
     T_MOMENT,
+    T_SPIN,
     W_GX,
     W_ROWS,
     W_TANGENT,
@@ -116,13 +117,13 @@ class SurfaceSolver(ActiveSetReference):
         self._ku = np.zeros(2 * size)  # K (p - r) after the last step, updated (recomputed every 1024 steps)
         self._hist = np.empty(2 * (ANDERSON + 1) * 2 * size)  # Anderson history (residuals, iterates)
         self._out = np.zeros((size, 8))
-        self._totals = np.zeros(13)
+        self._totals = np.zeros(14)
         self._damped = lame[2] != 0.0 or lame[3] != 0.0
         self._origin_z = bundle.shape.base_height + config.sensor_height
         self.tissue_exponent = config.tissue_exponent
         self._carry = np.zeros(1, dtype=CARRY)  # the kernel's scalars between calls (``advance``)
         self._stats = np.zeros(1, dtype=SOLVER_STATS)
-        self._row = np.zeros((1, 6))  # step(): the stage as a one-row batch
+        self._row = np.zeros((1, 8))  # step(): the stage as a one-row batch
         self._batch_row = np.zeros((1, len(BATCH_COLUMNS)))
         self._no_contact = np.zeros(len(BATCH_COLUMNS))
         pack_state(no_contact_state(), self._no_contact)
@@ -319,8 +320,8 @@ class SurfaceSolver(ActiveSetReference):
         return self._shear_reduced(self._step_fast(stage, dt, n), self._nodes[N_L0, :n])
 
     def run(self, stages: FloatArray, dt: float) -> BatchOutputs:
-        """K steps (rows of depth, x, y, vx, vy, theta) in one kernel call per contact set: the same results as
-        K calls of ``step``."""
+        """K steps (rows of depth, x, y, vx, vy, theta, psi, omega) in one kernel call per contact set: the same
+        results as K calls of ``step``."""
         dt = check_dt(dt)
         arr = np.ascontiguousarray(stages, dtype=np.float64)
         count = arr.shape[0]
@@ -394,6 +395,8 @@ class SurfaceSolver(ActiveSetReference):
         row[3] = stage.vx
         row[4] = stage.vy
         row[5] = stage.theta
+        row[6] = stage.psi
+        row[7] = stage.omega
         self._advance(self._row, 0, n, dt, self._batch_row)
         tot = self._totals.copy()  # one copy, viewed by the state's vectors (T_INERTIA + 2 stays 0)
         br = self._batch_row[0].tolist()
@@ -409,6 +412,7 @@ class SurfaceSolver(ActiveSetReference):
             elastic_energy=br[B_ENERGY],
             kinetic_energy=float(tot[T_KINETIC]),
             inertial_force=tot[T_INERTIA : T_INERTIA + 3],
+            inertial_torque=float(tot[T_SPIN]),
         )
 
     def _node_views(self, n: int) -> NodeArrays:
