@@ -1,6 +1,6 @@
 # Torsion: twist the pressed fingertip about the plate normal through its axis, then back: the stick
 # region shrinks from the rim inward until the whole contact slips; reversing shows the hysteresis.
-# Needs a tier that models yaw (bundle, lumped; see docs/model.md).
+# Every tier models yaw on the hemisphere; the cylinder and the fingerpad refuse it (docs/model.md).
 name: twist
 description: "hold 1 N, twist 0.1 rad at 0.1 rad/s, then back 0.2 rad"
 duration: 5.0          # s (simulated)
