@@ -93,7 +93,11 @@ def run(args: argparse.Namespace) -> int:
         "step h, which makes it exact for the elastic branch; the base's force and torque include the moving nodes' "
         "inertia), except for a tier that integrates it between steps itself (the "
         "`seed` tier: RK6 quadrature of the base's power over its sub-steps, whose undamped oscillations the "
-        "once-per-step force aliases). 'refused' is the error a user gets (with the default settings) instead of "
+        "once-per-step force aliases). The `load` rows hold the plate as a free object instead (load mode: pressed "
+        "by position control, the stage still, an oblique load on the plate of the default mass and damping unless "
+        "the row says otherwise, as a multiple of mu_s F_n at the press); there the load's work on the plate must "
+        "cover the plate's kinetic energy plus the fingertip's stored energy. "
+        "'refused' is the error a user gets (with the default settings) instead of "
         "a result; 'not run' is a cell beyond a tier's bench budget, with what a user would get. "
         "A column `tier[setting=value]` runs the tier with that setting. "
         + "".join(

@@ -151,7 +151,7 @@ class StageConfig:
         2.0, unit="N s/m", description="viscous damping of the plate's slide (load mode)", low=0.0, high=1.0e4
     )
     plate_yaw_damping: float = spec(
-        1.0e-4, unit="N m s/rad", description="viscous damping of the plate's yaw (load mode)", low=0.0, high=100.0
+        5.0e-4, unit="N m s/rad", description="viscous damping of the plate's yaw (load mode)", low=0.0, high=100.0
     )
     max_normal_force: float = spec(
         20.0, unit="N", description="largest normal-force set-point accepted", low=0.0, high=1000.0, low_open=True

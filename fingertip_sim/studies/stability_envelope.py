@@ -26,6 +26,8 @@ from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState, FloatArray, StageInput
 from fingertip_sim.model.tiers.seed import UnstableStepError, too_many_substeps
 from fingertip_sim.model.timeseries import TimeSeries, simulate
+from fingertip_sim.sim.plate import contact_stiffness, stable_mass
+from fingertip_sim.sim.stage import LOAD_KINDS, Stage, StageConfig
 
 # Relative round-off allowance of the energy balance and of the friction limit.
 ENERGY_RTOL = 1e-7
@@ -46,6 +48,13 @@ class Cell:
     twist: float = 0.0  # [rad/s] the base's yaw rate about the plate normal through its axis
     press_steps: int = 20
     steps: int = 200  # motion steps after the press
+    # load mode (a held plate) when ``load`` is set: the load's force as a multiple of mu_s N at the press
+    # (``load_newtons``: in newtons instead), its torque as a multiple of mu_s N times the contact radius
+    load: float | None = None
+    load_newtons: float | None = None
+    load_torque: float = 0.0
+    plate_mass_factor: float | None = None  # the plate's mass (and inertia) as a multiple of the lightest stable one
+    plate_damping: float | None = None  # [N s/m] (and the yaw's, scaled) instead of the default
 
 
 @dataclasses.dataclass
@@ -117,6 +126,14 @@ def cells(full: bool, steps: int | None = None) -> list[Cell]:
         Cell("slide + twist 1 rad/s", twist=1.0, steps=steps),
         Cell("twist, dt = 1e-2 s", speed=0.0, twist=5.0, dt=1e-2, steps=steps),
         Cell("twist, rubber friction", {"friction_law": "rubber"}, speed=0.0, twist=5.0, steps=steps),
+        # load mode: the plate held below the friction limit, pushed past it, shaken, twisted, light, undamped
+        Cell("load 0.6 mu N, held plate", load=0.6, steps=steps),
+        Cell("load 1.5 mu N, plate slides", load=1.5, steps=steps),
+        Cell("load reversed every step", load=0.9, reverse_every_step=True, steps=steps),
+        Cell("load + torque", load=0.4, load_torque=0.4, steps=steps),
+        Cell("lightest stable plate", load=0.9, plate_mass_factor=1.0, steps=steps),
+        Cell("undamped plate", load=0.9, plate_damping=0.0, steps=steps),
+        Cell("load 50 N (stage.max_load)", load=0.0, load_newtons=50.0, steps=steps),
     ]
     if full:
         c.append(Cell("one contact node", depth=1e-9, steps=steps))
@@ -242,6 +259,13 @@ def run_cell(cell: Cell, tier: str, node_spacing: float) -> Outcome:
         model = Fingertip(config)
     except ConfigError as exc:
         return Outcome(cell.name, tier, "refused", f"configuration: {exc}")
+    if cell.load is not None:
+        try:
+            return _run_load_cell(cell, tier, config, model)
+        except UnstableStepError as exc:
+            return _unstable(cell, tier, exc)
+        except (ConfigError, ValueError, RuntimeError) as exc:
+            return Outcome(cell.name, tier, "refused", str(exc))
     depth = cell_depth(cell, model)
     checked = _Checked(model)
     try:
@@ -271,6 +295,68 @@ def run_cell(cell: Cell, tier: str, node_spacing: float) -> Outcome:
         problems.append(f"energy created (margin {margin:.3g})")
     status = "FAIL" if problems else "ok"
     return Outcome(cell.name, tier, status, "; ".join(problems), limit_ratio, margin)
+
+
+def _run_load_cell(cell: Cell, tier: str, config: FingertipConfig, model: Fingertip) -> Outcome:
+    """A load cell (see ``Cell.load``): finite, within the friction limit, and the load's work on the plate at
+    least the plate's kinetic plus the fingertip's stored (elastic and kinetic) energy, from the press's end on."""
+    yaw = model.yaw_refusal is None
+    base = StageConfig(max_speed_z=1.0, max_accel_z=100.0)
+    if cell.plate_mass_factor is not None:
+        k_xy, k_yaw = contact_stiffness(model, model.max_depth, cell.dt, yaw=yaw)
+        base = dataclasses.replace(base, plate_mass=max(stable_mass(k_xy, cell.dt) * cell.plate_mass_factor, 1e-3),
+                                   plate_yaw_inertia=max(stable_mass(k_yaw, cell.dt) * cell.plate_mass_factor, 1e-7))
+    if cell.plate_damping is not None:
+        base = dataclasses.replace(base, plate_damping=cell.plate_damping, plate_yaw_damping=cell.plate_damping * 1e-4)
+    stage = Stage(base, max_depth=model.max_depth, max_orientation=model.max_orientation, yaw_refusal=model.yaw_refusal)
+    checked = _Checked(model)
+    stage.command("depth", cell_depth(cell, model))
+    state = checked.step(stage.step(cell.dt), cell.dt)
+    for _ in range(10_000):  # until the press has arrived and rests
+        if stage.state.depth == stage.state.depth_target and stage.state.vz == 0.0:
+            break
+        state = checked.step(stage.step(cell.dt, state.normal_force), cell.dt)
+    force = (cell.load_newtons if cell.load_newtons is not None
+             else (cell.load or 0.0) * config.mu_static * state.normal_force)
+    radius = math.sqrt(max(state.contact_area, 0.0) / math.pi)
+    torque = cell.load_torque * config.mu_static * state.normal_force * radius if yaw else 0.0
+    start = len(checked.energies) - 1
+    plate = stage.plate
+    work, last = [0.0], (plate.x, plate.y, plate.yaw)
+    kinetic, normals, tangential = [plate.kinetic_energy], [state.normal_force], [float(np.hypot(*state.force[:2]))]
+    try:
+        for k in range(cell.steps):
+            sign = -1.0 if cell.reverse_every_step and k % 2 else 1.0
+            load = (sign * force * 0.8, sign * force * 0.6, sign * torque)  # an oblique load
+            for kind, value in zip(LOAD_KINDS, load, strict=True):
+                stage.command(kind, value)
+            planar = (float(state.force[0]), float(state.force[1]), state.torque_z)
+            state = checked.step(stage.step(cell.dt, state.normal_force, planar), cell.dt)
+            pose = (plate.x, plate.y, plate.yaw)
+            work.append(work[-1] + sum(f * (b - a) for f, a, b in zip(load, last, pose, strict=True)))
+            last = pose
+            kinetic.append(plate.kinetic_energy)
+            normals.append(state.normal_force)
+            tangential.append(float(np.hypot(*state.force[:2])))
+    except FloatingPointError as exc:
+        return Outcome(cell.name, tier, "FAIL", str(exc))
+    energy = np.asarray(checked.energies[start:]) + np.asarray(kinetic)
+    limit = friction_limit(config, np.asarray(normals))
+    t = np.asarray(tangential)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(limit > 0, t / limit, np.where(t > 0, np.inf, 0.0))
+    limit_ratio = float(np.max(ratio))
+    w = np.asarray(work)
+    scale = max(float(np.max(np.abs(energy - energy[0]))), float(np.max(np.abs(w))), 1e-300)
+    margin = float(np.min(w - (energy - energy[0])) / scale) if np.all(np.isfinite(energy)) else math.nan
+    problems = []
+    if limit_ratio > 1.0 + LIMIT_RTOL:
+        problems.append(f"friction limit exceeded (|F_t|/limit = {limit_ratio:.6g})")
+    if math.isnan(margin):
+        problems.append("elastic energy not reported")
+    elif margin < -ENERGY_RTOL:
+        problems.append(f"energy created (margin {margin:.3g})")
+    return Outcome(cell.name, tier, "FAIL" if problems else "ok", "; ".join(problems), limit_ratio, margin)
 
 
 def cell_depth(cell: Cell, model: Fingertip) -> float:

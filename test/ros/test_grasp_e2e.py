@@ -38,8 +38,9 @@ def test_the_controller_holds_what_slides_without_it(ros: Ros, start_node: Any, 
         name = f"grasp_{'on' if enabled else 'off'}"
         phases = ros.collect(UInt8, f"/{name}/contact/phase")
         joints = ros.collect(JointState, f"/{name}/joint_states")
+        # half real time: a controller in the loop gets twice the wall time per step on a loaded machine (docs/node.md)
         node = start_node({"model.tier": E2E_TIER, "scenario": "rising_load", "duration": SCENE_S,
-                           "wrench_rate": 250, "start_wait": 60.0}, tmp_path, name=name)
+                           "wrench_rate": 250, "start_wait": 60.0, "real_time_factor": 0.5}, tmp_path, name=name)
         log = (tmp_path / f"{name}_controller.log").open("w")
         controller = subprocess.Popen(
             [node_executable("grasp_controller"), "--ros-args", "-r", f"__node:=controller_{name}",
@@ -73,6 +74,10 @@ def test_the_controller_holds_what_slides_without_it(ros: Ros, start_node: Any, 
     finally:
         for _, controller, phases, joints in runs.values():
             controller.terminate()
-            controller.wait(timeout=10)
+            try:
+                controller.wait(timeout=30)
+            except subprocess.TimeoutExpired:  # never mask the test's own failure with the clean-up's
+                controller.kill()
+                controller.wait()
             phases.close()
             joints.close()

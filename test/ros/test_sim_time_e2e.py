@@ -174,7 +174,8 @@ def test_a_controller_keeps_in_step_with_start_wait_below_real_time(
     reader = BagReader(bag)
     t0 = int(reader.session["stamp_origin_ns"])
     (command,) = [c for c in reader.commands() if c.name == "depth"]
-    assert command.effect_sim_ns > stamp_ns(first.header.stamp) - t0  # applied after what it reacted to
+    # applied at the step boundary right after the wrench it reacted to (its stamp), or later
+    assert command.effect_sim_ns >= stamp_ns(first.header.stamp) - t0
     recorded = list(reader.read_messages([f"/{name}/wrench"]))
     assert len(recorded) == seconds * rate
     assert recorded[-1][1].wrench.force.z > 0.0 and math.isfinite(recorded[-1][1].wrench.force.z)  # pressed

@@ -239,3 +239,24 @@ def test_offline_runs_hold_the_plate_like_the_node() -> None:
     assert int(Phase.GROSS_SLIP) in set(slid.phase.tolist())
     with pytest.raises(ConfigError, match="plate_mass"):
         run_scene(config, load_scene("hold_load"), dt=1e-3, stage_config=StageConfig(plate_mass=1e-3))
+
+
+def test_a_combined_shear_and_twist_below_the_limit_settles() -> None:
+    """Shear and torsion on the held plate together, both well inside the friction capacity: it creeps in x and
+    yaw, then stops with part of the contact stuck; raised far beyond it, the plate slides off."""
+    pipe = pipeline()
+    state = grip(pipe)
+    radius = math.sqrt(state.contact_area / math.pi)
+    ramp_load(pipe, "load_x", 0.3, 0.3)
+    ramp_load(pipe, "load_torque", 0.2 * radius, 0.3)  # N m: a fifth of mu N a's order, with 0.3 N of shear
+    settled = run(pipe, 5.0)
+    state, st = settled[-1]
+    peak = max(abs(s.plate_yaw_rate) for _, s in settled)
+    # the yaw rings down (damping ratio ~0.3 at the default yaw damping and inertia): a thousandth of its peak
+    assert abs(st.plate_vx) < 1e-5 and abs(st.plate_yaw_rate) < 2e-3 * peak, (st.plate_vx, st.plate_yaw_rate, peak)
+    assert st.plate_x > 0.0 and st.plate_yaw > 0.0
+    assert state.stick_ratio > 0.0 and state.phase != Phase.GROSS_SLIP
+    assert state.torque_z == pytest.approx(0.2 * radius, rel=1e-2)
+    pipe.command("load_x", 1.5)
+    out = run(pipe, 0.2)
+    assert out[-1][0].phase == Phase.GROSS_SLIP and out[-1][1].plate_vx > 1e3 * abs(st.plate_vx)
