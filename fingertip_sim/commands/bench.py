@@ -20,9 +20,10 @@ import numpy as np
 
 from fingertip_sim.commands.progress import ItemProgress
 from fingertip_sim.model.config import TIERS, FingertipConfig
+from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.presets import PRESETS
-from fingertip_sim.model.timeseries import press_slide_profile
-from fingertip_sim.studies import mujoco_baseline, tradeoff
+from fingertip_sim.model.timeseries import press_slide_profile, stage_array
+from fingertip_sim.studies import mujoco_baseline, mujoco_flex, tradeoff
 from fingertip_sim.studies.report import markdown_table, new_figure, save_figure
 
 # Tiers whose whole-scene runs would take hours here: their cost is sampled over a few steps.
@@ -40,6 +41,12 @@ def register(sub: Any) -> None:
     p.add_argument("--tiers", default=",".join(TIERS), help="comma-separated tiers to measure")
     p.add_argument(
         "--render", type=Path, metavar="JSON", help="re-write the table and plots from a results.json of an earlier run"
+    )
+    p.add_argument(
+        "--mujoco-only",
+        action="store_true",
+        help="re-measure only the MuJoCo section (rigid sphere, flexcomp soft body, ours on the same scene) and "
+        "rewrite RESULTS.md with every other table from OUT/results.json",
     )
     p.set_defaults(func=run)
 
@@ -73,7 +80,10 @@ def render(args: argparse.Namespace) -> int:
     args.numba_threads = raw.get("numba_threads", "not recorded")  # the run's, not this process's
     args.default_tolerance = raw.get("surface_default_tolerance", DEFAULT_TOLERANCE)
     scaling = [tuple(row) for row in raw["scaling"]]
-    write_results(args.out, ms, scaling, mj, ours, tradeoff.Variant(**raw["reference"]), args, raw["elapsed_s"])  # type: ignore[arg-type]
+    write_results(
+        args.out, ms, scaling, mj, ours, tradeoff.Variant(**raw["reference"]), args, raw["elapsed_s"],  # type: ignore[arg-type]
+        flex=raw.get("mujoco_flex"),
+    )
     print(f"wrote {args.out / 'RESULTS.md'} from {args.render}")
     return 0
 
@@ -81,6 +91,8 @@ def render(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.render is not None:
         return render(args)
+    if args.mujoco_only:
+        return mujoco_only(args)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     args.numba_threads = os.environ["NUMBA_NUM_THREADS"]
     args.default_tolerance = DEFAULT_TOLERANCE
@@ -120,21 +132,164 @@ def run(args: argparse.Namespace) -> int:
                 FingertipConfig(tier=tier, node_spacing=h), 1e-3, steps=COST_ONLY[tier]
             )
             scaling.append((tier, n, step_us))
+    mj, ours = against_mujoco(full_tiers, sampled_tiers, args.quick)
+    write_results(out, measurements, scaling, mj, ours, reference, args, time.time() - started)
+    print(f"wrote {out / 'RESULTS.md'}")
+    return 0
+
+
+def mujoco_profile() -> list[Any]:
+    return press_slide_profile(depth=1e-3, dt=1e-3, press_time=0.05, speed=5e-3, slide_distance=4.5e-3)
+
+
+def against_mujoco(
+    full_tiers: list[str], sampled_tiers: list[str], quick: bool
+) -> tuple[mujoco_baseline.MujocoResult | None, dict[str, tuple[float, float, int]]]:
+    """MuJoCo's rigid sphere and ours on the same scene at the default hemisphere, per step."""
     mj = None
-    profile = press_slide_profile(depth=1e-3, dt=1e-3, press_time=0.05, speed=5e-3, slide_distance=4.5e-3)
+    profile = mujoco_profile()
     if mujoco_baseline.available():
         mj = mujoco_baseline.run(profile, radius=0.01, dt=1e-3, mu=0.8)
     # ours on the same scene at the default hemisphere: stepped from Python like mj_step, and batched
     ours = {
-        tier: tradeoff.per_step_costs(FingertipConfig(tier=tier), profile, 1e-3, repeats=1 if args.quick else 3)
+        tier: tradeoff.per_step_costs(FingertipConfig(tier=tier), profile, 1e-3, repeats=1 if quick else 3)
         for tier in full_tiers
     }
     for tier in sampled_tiers:
         step_us, n = tradeoff.sample_step_cost(FingertipConfig(tier=tier), 1e-3, steps=COST_ONLY[tier])
         ours[tier] = (step_us, math.nan, n)
-    write_results(out, measurements, scaling, mj, ours, reference, args, time.time() - started)
-    print(f"wrote {out / 'RESULTS.md'}")
-    return 0
+    return mj, ours
+
+
+def load_average() -> str:
+    try:
+        return " / ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "unknown"
+
+
+def mujoco_only(args: argparse.Namespace) -> int:
+    """Re-measure the MuJoCo section; every other table comes unchanged from the run in OUT/results.json."""
+    path = args.out / "results.json"
+    if not path.exists():
+        raise SystemExit(f"bench --mujoco-only: no {path} (run `fingertip-sim bench --out {args.out}` first)")
+    if not mujoco_baseline.available():
+        raise SystemExit("bench --mujoco-only: MuJoCo is not installed (pip install -r requirements-bench.txt)")
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    raw = json.loads(path.read_text())
+    started, load_before = time.time(), load_average()
+    tiers = list(raw["ours_per_step_us"])
+    tradeoff.warm_up(tiers)
+    mj, ours = against_mujoco(
+        [t for t in tiers if t not in COST_ONLY], [t for t in tiers if t in COST_ONLY], args.quick
+    )
+    profile = mujoco_profile()
+    rows = mujoco_flex.measure(profile, mujoco_flex.matrix(args.quick))
+    raw["mujoco"] = dataclasses.asdict(mj) if mj else None
+    raw["ours_per_step_us"] = {t: {"stepped": a, "batch": b, "contact_nodes": n} for t, (a, b, n) in ours.items()}
+    raw["mujoco_flex"] = {
+        "rows": rows,
+        "ours_partial_slip": ours_partial_slip([t for t in tiers if t not in COST_ONLY], profile),
+        "elapsed_s": time.time() - started,
+        "load": [load_before, load_average()],
+        "quick": bool(args.quick),
+    }
+    path.write_text(json.dumps(raw, indent=1, default=float))
+    args.render = path
+    return render(args)
+
+
+def ours_partial_slip(tiers: list[str], profile: list[Any]) -> dict[str, list[list[float]]]:
+    """Each tier's friction force and stick ratio at the sampled stage displacements of the MuJoCo scene."""
+    stages = stage_array(profile)
+    xs = [s.x for s in profile]
+    out = {}
+    for tier in tiers:
+        o = Fingertip(FingertipConfig(tier=tier)).run(stages, 1e-3)
+        ks = [next(k for k, xk in enumerate(xs) if xk >= x - 1e-12) for x in mujoco_flex.SAMPLE_X]
+        out[tier] = [[float(o.force[k, 0]), float(o.stick_ratio[k])] for k in ks]
+    return out
+
+
+def flex_lines(flex: dict[str, Any]) -> list[str]:
+    """The flexcomp rows of the MuJoCo section, from what ``mujoco_only`` stored."""
+    rows = flex["rows"]
+    load = flex["load"]
+    lines = [
+        "\n### MuJoCo's deformable: a flexcomp soft hemisphere\n",
+        f"Measured by `fingertip-sim bench --mujoco-only{' --quick' if flex['quick'] else ''}` in "
+        f"{flex['elapsed_s']:.0f} s (load average 1/5/15 min {load[0]} before, {load[1]} after, 2 cores shared); "
+        "the rigid sphere and our rows above come from the same run. The soft body (`studies/mujoco_flex.py`) is "
+        "our default fingertip's shape: a solid hemisphere of 10 mm radius, its flat top pinned to the stage, meshed "
+        "as vertical columns on a square grid of our node spacing (graded layers, hexahedra split into 6 "
+        "tetrahedra, columns within 5.5 mm of the axis), E = 150 kPa (ours), Poisson 0.3, Rayleigh damping "
+        "6.7e-4 s (our 100 Pa s over E), density 1100 kg/m^3 times the mass scale, friction 0.8 (our kinetic; MuJoCo "
+        "has one coefficient), elliptic cones, Newton, contact solref 2 ms / solimp 0.99 0.999. The stage's joints are "
+        "set to the profile every step (flex elasticity does not accept a mocap body). MuJoCo collides every flex "
+        "vertex with the plane, one contact each, so contact vertices count what our contact nodes count. Cost is the "
+        "median over the run's steps of one run (each row takes minutes); `us/step` includes setting the stage.\n",
+    ]
+    table = []
+    for r in rows:
+        table.append(
+            [
+                r["label"],
+                r["note"],
+                r["vertices"],
+                r["dofs"],
+                "yes" if r["stable"] else f"no (diverged at step {r['steps']})",
+                r["steps"],
+                r["step_us_median"],
+                r["step_us_median"] * 1e-3,  # wall s per simulated s at a 1 ms step
+                r["contact_vertices"],
+                r["normal_force"],
+                r["penetration"] * 1e3,
+                r["normal_end"] if r["whole_run"] else math.nan,
+                r["friction_end"] if r["whole_run"] else math.nan,
+            ]
+        )
+    lines.append(
+        markdown_table(
+            [
+                "setting",
+                "",
+                "vertices",
+                "dofs",
+                "stable",
+                "steps",
+                "us/step",
+                "wall s / sim s",
+                "contact vertices",
+                "normal force at end of press [N]",
+                "deepest vertex in plate [mm]",
+                "normal force at end [N]",
+                "friction at end [N]",
+            ],
+            table,
+        )
+    )
+    lines.append(
+        "\nPartial slip on the same scene: friction force (plate on fingertip, x) and the fraction of the contact "
+        "that sticks at each stage displacement. Ours: the area-weighted stick ratio every node reports. MuJoCo: "
+        "the fraction of contacts whose friction force lies inside the cone (|f_t| < 0.99 mu f_n) and, after the "
+        f"slash, of contacts whose vertex moves slower than {mujoco_flex.STICK_SPEED_FRACTION:g} of the slide speed "
+        "over the plate (its soft friction lets a contact inside the cone creep):\n"
+    )
+    header = ["model"] + [f"x = {x * 1e3:g} mm" for x in mujoco_flex.SAMPLE_X]
+    prow = []
+    for tier, pts in flex["ours_partial_slip"].items():
+        prow.append([f"ours `{tier}` (949 nodes)", *(f"{f:.3g} N, {s:.2f}" for f, s in pts)])
+    for r in rows:
+        if not r["whole_run"]:
+            continue
+        cells = []
+        for x in mujoco_flex.SAMPLE_X:
+            k = next((i for i, xi in enumerate(r["x"]) if xi >= x - 1e-12), None)
+            cone, speed = (r["stick_by_cone"][k], r["stick_by_speed"][k]) if k is not None else (0.0, 0.0)
+            cells.append("—" if k is None else f"{r['friction'][k]:.3g} N, {cone:.2f} / {speed:.2f}")
+        prow.append([f"MuJoCo flexcomp {r['label']} ({r['contact_vertices']} contacts)", *cells])
+    lines.append(markdown_table(header, prow))
+    return lines
 
 
 DEFAULT_TOLERANCE = FingertipConfig().surface_tolerance
@@ -167,6 +322,8 @@ def write_results(
     reference: tradeoff.Variant,
     args: argparse.Namespace,
     elapsed: float,
+    *,
+    flex: dict[str, Any] | None = None,
 ) -> None:
     lines = [
         "# Speed-accuracy trade (`fingertip-sim bench`)\n",
@@ -305,6 +462,8 @@ def write_results(
             mrows,
         )
     )
+    if flex is not None:
+        lines += flex_lines(flex)
     lines.append("\n## Cost against contact-node count (hemisphere, 1 mm depth, sliding, 1 ms step)\n")
     srows = []
     for tier in dict.fromkeys(t for t, _, _ in scaling):
@@ -319,6 +478,7 @@ def write_results(
         "measurements": [dataclasses.asdict(m) for m in ms],
         "scaling": scaling,
         "mujoco": dataclasses.asdict(mj) if mj else None,
+        "mujoco_flex": flex,
         "ours_per_step_us": {t: {"stepped": a, "batch": b, "contact_nodes": n} for t, (a, b, n) in ours.items()},
         "reference": dataclasses.asdict(reference),
         "elapsed_s": elapsed,
