@@ -138,8 +138,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def mujoco_profile() -> list[Any]:
-    return press_slide_profile(depth=1e-3, dt=1e-3, press_time=0.05, speed=5e-3, slide_distance=4.5e-3)
+def mujoco_profile(dt: float = 1e-3) -> list[Any]:
+    return press_slide_profile(depth=1e-3, dt=dt, press_time=0.05, speed=5e-3, slide_distance=4.5e-3)
 
 
 def against_mujoco(
@@ -184,7 +184,7 @@ def mujoco_only(args: argparse.Namespace) -> int:
         [t for t in tiers if t not in COST_ONLY], [t for t in tiers if t in COST_ONLY], args.quick
     )
     profile = mujoco_profile()
-    rows = mujoco_flex.measure(profile, mujoco_flex.matrix(args.quick))
+    rows = mujoco_flex.measure(mujoco_profile, mujoco_flex.matrix(args.quick))
     raw["mujoco"] = dataclasses.asdict(mj) if mj else None
     raw["ours_per_step_us"] = {t: {"stepped": a, "batch": b, "contact_nodes": n} for t, (a, b, n) in ours.items()}
     raw["mujoco_flex"] = {
@@ -240,12 +240,14 @@ def flex_lines(flex: dict[str, Any]) -> list[str]:
                 "yes" if r["stable"] else f"no (diverged at step {r['steps']})",
                 r["steps"],
                 r["step_us_median"],
-                r["step_us_median"] * 1e-3,  # wall s per simulated s at a 1 ms step
+                r["step_us_median"] * 1e-6 / r["dt"],
                 r["contact_vertices"],
                 r["normal_force"],
                 r["penetration"] * 1e3,
                 r["normal_end"] if r["whole_run"] else math.nan,
+                r["penetration_end"] * 1e3 if r["whole_run"] else math.nan,
                 r["friction_end"] if r["whole_run"] else math.nan,
+                -r["friction_end"] / (r["mu"] * r["normal_end"]) if r["whole_run"] else math.nan,
             ]
         )
     lines.append(
@@ -263,7 +265,9 @@ def flex_lines(flex: dict[str, Any]) -> list[str]:
                 "normal force at end of press [N]",
                 "deepest vertex in plate [mm]",
                 "normal force at end [N]",
+                "deepest at end [mm]",
                 "friction at end [N]",
+                "friction / mu N at end",
             ],
             table,
         )
@@ -273,7 +277,8 @@ def flex_lines(flex: dict[str, Any]) -> list[str]:
         "that sticks at each stage displacement. Ours: the area-weighted stick ratio every node reports. MuJoCo: "
         "the fraction of contacts whose friction force lies inside the cone (|f_t| < 0.99 mu f_n) and, after the "
         f"slash, of contacts whose vertex moves slower than {mujoco_flex.STICK_SPEED_FRACTION:g} of the slide speed "
-        "over the plate (its soft friction lets a contact inside the cone creep):\n"
+        "over the plate (its soft friction lets a contact inside the cone creep); in brackets the contacts' median "
+        "speed over the plate as a fraction of the slide speed:\n"
     )
     header = ["model"] + [f"x = {x * 1e3:g} mm" for x in mujoco_flex.SAMPLE_X]
     prow = []
@@ -285,10 +290,29 @@ def flex_lines(flex: dict[str, Any]) -> list[str]:
         cells = []
         for x in mujoco_flex.SAMPLE_X:
             k = next((i for i, xi in enumerate(r["x"]) if xi >= x - 1e-12), None)
-            cone, speed = (r["stick_by_cone"][k], r["stick_by_speed"][k]) if k is not None else (0.0, 0.0)
-            cells.append("—" if k is None else f"{r['friction'][k]:.3g} N, {cone:.2f} / {speed:.2f}")
+            if k is None:
+                cells.append("—")
+                continue
+            cone, speed, creep = r["stick_by_cone"][k], r["stick_by_speed"][k], r["slip_speed"][k]
+            cells.append(f"{r['friction'][k]:.3g} N, {cone:.2f} / {speed:.2f} ({creep:.2f})")
         prow.append([f"MuJoCo flexcomp {r['label']} ({r['contact_vertices']} contacts)", *cells])
     lines.append(markdown_table(header, prow))
+    lines.append(
+        "\nLike for like, with caveats. Same shape, modulus, damping, friction, scene and step; not the same "
+        "model. (1) Ours take each node's stiffness from the material and stick or slip by its friction law exactly; "
+        "MuJoCo's flex vertices carry mass and its contacts are soft constraints whose stiffness scales with that "
+        "mass: at the real density (1100 kg/m^3) "
+        "the vertices sink through the plate by nearly the whole press, whatever solimp or a 0.1 ms step, so the "
+        "rows that carry load scale the masses up, which slows the body's own dynamics (its normal force is still "
+        "building when the press ends). (2) Contacts are per vertex against the plane, for interior vertices too: "
+        "where the body sinks past its first layer, those count. (3) MuJoCo has one friction coefficient "
+        "(ours static 1.0, kinetic 0.8: it gets 0.8) and no true stick: a contact inside the cone creeps at a "
+        "speed its regularisation sets, so its friction force depends on the slide speed and the stick counts "
+        "above are its cone test, not ours. (4) Flex elasticity is explicit under Euler and is no longer taken "
+        "implicitly by `implicit`/`implicitfast` (MuJoCo refuses the model); only `discrete` is stable at 1 ms. "
+        "(5) MuJoCo's cost includes building the contact list and the constraint solve over every contact; it runs "
+        "single-threaded here as ours does.\n"
+    )
     return lines
 
 

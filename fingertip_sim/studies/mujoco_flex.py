@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -149,6 +149,8 @@ class FlexResult:
     friction: list[float]
     stick_by_speed: list[float]
     stick_by_cone: list[float]
+    slip_speed: list[float]  # median over the contacts of the vertex's speed over the plate / the slide speed
+    penetration_end: float  # deepest vertex into the plate at the end of the run [m]
     version: str
 
     def at(self, x: float) -> tuple[float, float, float]:
@@ -168,12 +170,12 @@ def run(profile: Sequence[StageInput], scene: FlexScene, *, record: bool = True)
     vert0 = int(model.flex_vertadr[0])
     nvert = int(model.flex_vertnum[0])
     times = np.empty(len(profile))
-    xs, fric, by_speed, by_cone = [], [], [], []
+    xs, fric, by_speed, by_cone, slip = [], [], [], [], []
     mujoco.mj_forward(model, data)
     prev = data.flexvert_xpos[vert0 : vert0 + nvert].copy()
     wrench = np.zeros(6)
     stable = True
-    contact_vertices, normal_press, penetration, normal_end = 0, 0.0, 0.0, 0.0
+    contact_vertices, normal_press, penetration, normal_end, penetration_end = 0, 0.0, 0.0, 0.0, 0.0
     slide_speed = max((abs(s.vx) for s in profile), default=0.0) or 1e-3
     pressed = next((k for k, s in enumerate(profile) if s.x != 0.0), len(profile)) - 1
     depth_prev = 0.0
@@ -193,21 +195,23 @@ def run(profile: Sequence[StageInput], scene: FlexScene, *, record: bool = True)
             break
         if record or k == pressed or k == len(profile) - 1:
             ft = np.zeros(3)
-            n_stick_v = n_stick_c = 0
-            verts = []
+            n_stick_c = 0
+            speeds = []
             for c in range(data.ncon):
                 con = data.contact[c]
                 mujoco.mj_contactForce(model, data, c, wrench)
                 frame = con.frame.reshape(3, 3)
                 ft += frame.T @ wrench[:3]
                 v = int(con.vert[1]) - vert0 if con.vert[1] >= 0 else -1
-                verts.append(v)
                 tang = float(np.hypot(wrench[1], wrench[2]))
                 n_stick_c += tang < ON_CONE * scene.mu * max(float(wrench[0]), 1e-300)
                 if v >= 0:
                     vel = (pos[v] - prev[v]) / scene.dt
-                    n_stick_v += float(np.hypot(vel[0], vel[1])) < STICK_SPEED_FRACTION * slide_speed
+                    speeds.append(float(np.hypot(vel[0], vel[1])) / slide_speed)
             ncon = max(data.ncon, 1)
+            n_stick_v = sum(sp < STICK_SPEED_FRACTION for sp in speeds)
+            slip.append(float(np.median(speeds)) if speeds else 0.0)
+            penetration_end = -min((float(data.contact[c].dist) for c in range(data.ncon)), default=0.0)
             xs.append(stage.x)
             fric.append(float(ft[0]))
             by_speed.append(n_stick_v / ncon)
@@ -234,6 +238,8 @@ def run(profile: Sequence[StageInput], scene: FlexScene, *, record: bool = True)
         friction=fric[:done],
         stick_by_speed=by_speed[:done],
         stick_by_cone=by_cone[:done],
+        slip_speed=slip[:done],
+        penetration_end=penetration_end if stable else float("nan"),
         version=mujoco.__version__,
     )
 
@@ -251,23 +257,31 @@ class Case:
 
 def matrix(quick: bool) -> list[Case]:
     """The settings the bench runs: where the flex is unstable, where its contacts hold, and its cost by spacing."""
-    coarse = FlexScene(spacing=1e-3, integrator="discrete", mass_scale=100.0)
+    coarse = FlexScene(spacing=1e-3, integrator="discrete", mass_scale=1000.0)
     if quick:
         return [Case(coarse, 60, "cost sample"), Case(dataclasses.replace(coarse, integrator="Euler"), 60)]
+    real = dataclasses.replace(coarse, mass_scale=1.0)
     return [
-        Case(dataclasses.replace(coarse, integrator="Euler", mass_scale=1.0), None, "explicit elasticity"),
+        Case(dataclasses.replace(real, integrator="Euler"), None, "explicit elasticity"),
         Case(dataclasses.replace(coarse, integrator="Euler"), None, "explicit elasticity"),
-        Case(dataclasses.replace(coarse, mass_scale=1.0), None, "real density"),
+        Case(real, None, "real density"),
+        Case(dataclasses.replace(real, solimp="0.9999 0.99999 0.0001"), 60, "real density, harder solimp; cost sample"),
+        Case(dataclasses.replace(real, dt=1e-4, contact_timeconst=2e-4), 600, "real density; cost sample"),
+        Case(dataclasses.replace(coarse, mass_scale=100.0), None, ""),
         Case(coarse, None, ""),
+        Case(dataclasses.replace(coarse, mass_scale=1e4), None, ""),
         Case(dataclasses.replace(coarse, spacing=0.5e-3), None, ""),
-        Case(dataclasses.replace(coarse, spacing=0.25e-3), 60, "cost sample: press + 10 slide steps"),
+        Case(dataclasses.replace(coarse, spacing=0.25e-3), None, "our default spacing"),
     ]
 
 
-def measure(profile: Sequence[StageInput], cases: Sequence[Case]) -> list[dict[str, object]]:
-    """Each case's result as a JSON-ready dict (curves only for whole runs)."""
+def measure(
+    profile_at: Callable[[float], Sequence[StageInput]], cases: Sequence[Case]
+) -> list[dict[str, object]]:
+    """Each case's result as a JSON-ready dict (curves only for whole runs); ``profile_at(dt)`` is the scene."""
     out = []
     for case in cases:
+        profile = profile_at(case.scene.dt)
         steps = len(profile) if case.steps is None else case.steps
         print(f"  mujoco flexcomp: {case.scene.label} ({steps} steps)", flush=True)
         result = run(profile[:steps], case.scene, record=case.steps is None)
@@ -275,5 +289,7 @@ def measure(profile: Sequence[StageInput], cases: Sequence[Case]) -> list[dict[s
         row["note"] = case.note
         row["whole_run"] = case.steps is None and result.stable
         row["spacing"] = case.scene.spacing
+        row["dt"] = case.scene.dt
+        row["mu"] = case.scene.mu
         out.append(row)
     return out
