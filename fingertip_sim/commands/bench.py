@@ -288,13 +288,12 @@ def flex_lines(flex: dict[str, Any]) -> list[str]:
         if not r["whole_run"]:
             continue
         cells = []
-        for x in mujoco_flex.SAMPLE_X:
-            k = next((i for i, xi in enumerate(r["x"]) if xi >= x - 1e-12), None)
-            if k is None:
+        for sample in r["samples"]:
+            if sample is None:
                 cells.append("—")
                 continue
-            cone, speed, creep = r["stick_by_cone"][k], r["stick_by_speed"][k], r["slip_speed"][k]
-            cells.append(f"{r['friction'][k]:.3g} N, {cone:.2f} / {speed:.2f} ({creep:.2f})")
+            _, friction, speed, cone, creep = sample
+            cells.append(f"{friction:.3g} N, {cone:.2f} / {speed:.2f} ({creep:.2f})")
         prow.append([f"MuJoCo flexcomp {r['label']} ({r['contact_vertices']} contacts)", *cells])
     lines.append(markdown_table(header, prow))
     lines.append(

@@ -275,6 +275,18 @@ def matrix(quick: bool) -> list[Case]:
     ]
 
 
+def thin_curves(row: dict[str, object]) -> None:
+    """Replace a run's per-step curves by their values at ``SAMPLE_X`` (what the bench's table shows)."""
+    curves = {key: row.pop(key) for key in ("x", "friction", "stick_by_speed", "stick_by_cone", "slip_speed")}
+    xs = curves["x"]
+    assert isinstance(xs, list)
+    samples = []
+    for x in SAMPLE_X:
+        k = next((i for i, xi in enumerate(xs) if xi >= x - 1e-12), None)
+        samples.append(None if k is None else [curves[key][k] for key in curves])  # type: ignore[index]
+    row["samples"] = samples  # per SAMPLE_X: stage x, friction, stick by speed, stick by cone, slip speed
+
+
 def measure(
     profile_at: Callable[[float], Sequence[StageInput]], cases: Sequence[Case]
 ) -> list[dict[str, object]]:
@@ -288,6 +300,7 @@ def measure(
         row = dataclasses.asdict(result)
         row["note"] = case.note
         row["whole_run"] = case.steps is None and result.stable
+        thin_curves(row)
         row["spacing"] = case.scene.spacing
         row["dt"] = case.scene.dt
         row["mu"] = case.scene.mu
