@@ -20,9 +20,10 @@ import numpy as np
 
 from fingertip_sim.commands.progress import ItemProgress
 from fingertip_sim.model.config import TIERS, FingertipConfig
+from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.presets import PRESETS
-from fingertip_sim.model.timeseries import press_slide_profile
-from fingertip_sim.studies import mujoco_baseline, tradeoff
+from fingertip_sim.model.timeseries import press_slide_profile, stage_array
+from fingertip_sim.studies import mujoco_baseline, mujoco_flex, tradeoff
 from fingertip_sim.studies.report import markdown_table, new_figure, save_figure
 
 # Tiers whose whole-scene runs would take hours here: their cost is sampled over a few steps.
@@ -40,6 +41,12 @@ def register(sub: Any) -> None:
     p.add_argument("--tiers", default=",".join(TIERS), help="comma-separated tiers to measure")
     p.add_argument(
         "--render", type=Path, metavar="JSON", help="re-write the table and plots from a results.json of an earlier run"
+    )
+    p.add_argument(
+        "--mujoco-only",
+        action="store_true",
+        help="re-measure only the MuJoCo section (rigid sphere, flexcomp soft body, ours on the same scene) and "
+        "rewrite RESULTS.md with every other table from OUT/results.json",
     )
     p.add_argument(
         "--yaw-cost", action="store_true",
@@ -77,7 +84,10 @@ def render(args: argparse.Namespace) -> int:
     args.numba_threads = raw.get("numba_threads", "not recorded")  # the run's, not this process's
     args.default_tolerance = raw.get("surface_default_tolerance", DEFAULT_TOLERANCE)
     scaling = [tuple(row) for row in raw["scaling"]]
-    write_results(args.out, ms, scaling, mj, ours, tradeoff.Variant(**raw["reference"]), args, raw["elapsed_s"])  # type: ignore[arg-type]
+    write_results(
+        args.out, ms, scaling, mj, ours, tradeoff.Variant(**raw["reference"]), args, raw["elapsed_s"],  # type: ignore[arg-type]
+        flex=raw.get("mujoco_flex"),
+    )
     if raw.get("yaw_cost"):  # the section, and its record in the results.json just written
         put_yaw_section(args.out / "RESULTS.md", raw["yaw_cost"])
         again = json.loads((args.out / "results.json").read_text())
@@ -90,6 +100,8 @@ def render(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.render is not None:
         return render(args)
+    if args.mujoco_only:
+        return mujoco_only(args)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     args.numba_threads = os.environ["NUMBA_NUM_THREADS"]
     if args.yaw_cost:
@@ -131,22 +143,188 @@ def run(args: argparse.Namespace) -> int:
                 FingertipConfig(tier=tier, node_spacing=h), 1e-3, steps=COST_ONLY[tier]
             )
             scaling.append((tier, n, step_us))
+    mj, ours = against_mujoco(full_tiers, sampled_tiers, args.quick)
+    write_results(out, measurements, scaling, mj, ours, reference, args, time.time() - started)
+    write_yaw_cost(args)  # its own section, kept in results.json
+    print(f"wrote {out / 'RESULTS.md'}")
+    return 0
+
+
+def mujoco_profile(dt: float = 1e-3) -> list[Any]:
+    return press_slide_profile(depth=1e-3, dt=dt, press_time=0.05, speed=5e-3, slide_distance=4.5e-3)
+
+
+def against_mujoco(
+    full_tiers: list[str], sampled_tiers: list[str], quick: bool
+) -> tuple[mujoco_baseline.MujocoResult | None, dict[str, tuple[float, float, int]]]:
+    """MuJoCo's rigid sphere and ours on the same scene at the default hemisphere, per step."""
     mj = None
-    profile = press_slide_profile(depth=1e-3, dt=1e-3, press_time=0.05, speed=5e-3, slide_distance=4.5e-3)
+    profile = mujoco_profile()
     if mujoco_baseline.available():
         mj = mujoco_baseline.run(profile, radius=0.01, dt=1e-3, mu=0.8)
     # ours on the same scene at the default hemisphere: stepped from Python like mj_step, and batched
     ours = {
-        tier: tradeoff.per_step_costs(FingertipConfig(tier=tier), profile, 1e-3, repeats=1 if args.quick else 3)
+        tier: tradeoff.per_step_costs(FingertipConfig(tier=tier), profile, 1e-3, repeats=1 if quick else 3)
         for tier in full_tiers
     }
     for tier in sampled_tiers:
         step_us, n = tradeoff.sample_step_cost(FingertipConfig(tier=tier), 1e-3, steps=COST_ONLY[tier])
         ours[tier] = (step_us, math.nan, n)
-    write_results(out, measurements, scaling, mj, ours, reference, args, time.time() - started)
-    write_yaw_cost(args)  # its own section, kept in results.json
-    print(f"wrote {out / 'RESULTS.md'}")
-    return 0
+    return mj, ours
+
+
+def load_average() -> str:
+    try:
+        return " / ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "unknown"
+
+
+def mujoco_only(args: argparse.Namespace) -> int:
+    """Re-measure the MuJoCo section; every other table comes unchanged from the run in OUT/results.json."""
+    path = args.out / "results.json"
+    if not path.exists():
+        raise SystemExit(f"bench --mujoco-only: no {path} (run `fingertip-sim bench --out {args.out}` first)")
+    if not mujoco_baseline.available():
+        raise SystemExit("bench --mujoco-only: MuJoCo is not installed (pip install -r requirements-bench.txt)")
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    raw = json.loads(path.read_text())
+    started, load_before = time.time(), load_average()
+    tiers = list(raw["ours_per_step_us"])
+    tradeoff.warm_up(tiers)
+    mj, ours = against_mujoco(
+        [t for t in tiers if t not in COST_ONLY], [t for t in tiers if t in COST_ONLY], args.quick
+    )
+    profile = mujoco_profile()
+    rows = mujoco_flex.measure(mujoco_profile, mujoco_flex.matrix(args.quick))
+    raw["mujoco"] = dataclasses.asdict(mj) if mj else None
+    raw["ours_per_step_us"] = {t: {"stepped": a, "batch": b, "contact_nodes": n} for t, (a, b, n) in ours.items()}
+    raw["mujoco_flex"] = {
+        "rows": rows,
+        "ours_partial_slip": ours_partial_slip([t for t in tiers if t not in COST_ONLY], profile),
+        "elapsed_s": time.time() - started,
+        "load": [load_before, load_average()],
+        "quick": bool(args.quick),
+    }
+    path.write_text(json.dumps(raw, indent=1, default=float))
+    args.render = path
+    return render(args)
+
+
+def ours_partial_slip(tiers: list[str], profile: list[Any]) -> dict[str, list[list[float]]]:
+    """Each tier's friction force and stick ratio at the sampled stage displacements of the MuJoCo scene."""
+    stages = stage_array(profile)
+    xs = [s.x for s in profile]
+    out = {}
+    for tier in tiers:
+        o = Fingertip(FingertipConfig(tier=tier)).run(stages, 1e-3)
+        ks = [next(k for k, xk in enumerate(xs) if xk >= x - 1e-12) for x in mujoco_flex.SAMPLE_X]
+        out[tier] = [[float(o.force[k, 0]), float(o.stick_ratio[k])] for k in ks]
+    return out
+
+
+def flex_lines(flex: dict[str, Any]) -> list[str]:
+    """The flexcomp rows of the MuJoCo section, from what ``mujoco_only`` stored."""
+    rows = flex["rows"]
+    load = flex["load"]
+    lines = [
+        "\n### MuJoCo's deformable: a flexcomp soft hemisphere\n",
+        f"Measured by `fingertip-sim bench --mujoco-only{' --quick' if flex['quick'] else ''}` in "
+        f"{flex['elapsed_s']:.0f} s (load average 1/5/15 min {load[0]} before, {load[1]} after, 2 cores shared); "
+        "the rigid sphere and our rows above come from the same run. The soft body (`studies/mujoco_flex.py`) is "
+        "our default fingertip's shape: a solid hemisphere of 10 mm radius, its flat top pinned to the stage, meshed "
+        "as vertical columns on a square grid of our node spacing (graded layers, hexahedra split into 6 "
+        "tetrahedra, columns within 5.5 mm of the axis), E = 150 kPa (ours), Poisson 0.3, Rayleigh damping "
+        "6.7e-4 s (our 100 Pa s over E), density 1100 kg/m^3 times the mass scale, friction 0.8 (our kinetic; MuJoCo "
+        "has one coefficient), elliptic cones, Newton, contact solref 2 ms / solimp 0.99 0.999. The stage's joints are "
+        "set to the profile every step (flex elasticity does not accept a mocap body). MuJoCo collides every flex "
+        "vertex with the plane, one contact each, so contact vertices count what our contact nodes count. Cost is the "
+        "median over the run's steps of one run (each row takes minutes); `us/step` includes setting the stage.\n",
+    ]
+    table = []
+    for r in rows:
+        table.append(
+            [
+                r["label"],
+                r["note"],
+                r["vertices"],
+                r["dofs"],
+                "yes" if r["stable"] else f"no (diverged at step {r['steps']})",
+                r["steps"],
+                r["step_us_median"],
+                r["step_us_median"] * 1e-6 / r["dt"],
+                r["contact_vertices"],
+                r["normal_force"],
+                r["penetration"] * 1e3,
+                r["normal_end"] if r["whole_run"] else math.nan,
+                r["penetration_end"] * 1e3 if r["whole_run"] else math.nan,
+                r["friction_end"] if r["whole_run"] else math.nan,
+                -r["friction_end"] / (r["mu"] * r["normal_end"]) if r["whole_run"] else math.nan,
+            ]
+        )
+    lines.append(
+        markdown_table(
+            [
+                "setting",
+                "",
+                "vertices",
+                "dofs",
+                "stable",
+                "steps",
+                "us/step",
+                "wall s / sim s",
+                "contact vertices",
+                "normal force at end of press [N]",
+                "deepest vertex in plate [mm]",
+                "normal force at end [N]",
+                "deepest at end [mm]",
+                "friction at end [N]",
+                "friction / mu N at end",
+            ],
+            table,
+        )
+    )
+    lines.append(
+        "\nPartial slip on the same scene: friction force (plate on fingertip, x) and the fraction of the contact "
+        "that sticks at each stage displacement. Ours: the area-weighted stick ratio every node reports. MuJoCo: "
+        "the fraction of contacts whose friction force lies inside the cone (|f_t| < 0.99 mu f_n) and, after the "
+        f"slash, of contacts whose vertex moves slower than {mujoco_flex.STICK_SPEED_FRACTION:g} of the slide speed "
+        "over the plate (its soft friction lets a contact inside the cone creep); in brackets the contacts' median "
+        "speed over the plate as a fraction of the slide speed:\n"
+    )
+    header = ["model"] + [f"x = {x * 1e3:g} mm" for x in mujoco_flex.SAMPLE_X]
+    prow = []
+    for tier, pts in flex["ours_partial_slip"].items():
+        prow.append([f"ours `{tier}` (949 nodes)", *(f"{f:.3g} N, {s:.2f}" for f, s in pts)])
+    for r in rows:
+        if not r["whole_run"]:
+            continue
+        cells = []
+        for sample in r["samples"]:
+            if sample is None:
+                cells.append("—")
+                continue
+            _, friction, speed, cone, creep = sample
+            cells.append(f"{friction:.3g} N, {cone:.2f} / {speed:.2f} ({creep:.2f})")
+        prow.append([f"MuJoCo flexcomp {r['label']} ({r['contact_vertices']} contacts)", *cells])
+    lines.append(markdown_table(header, prow))
+    lines.append(
+        "\nLike for like, with caveats. Same shape, modulus, damping, friction, scene and step; not the same "
+        "model. (1) Ours take each node's stiffness from the material and stick or slip by its friction law exactly; "
+        "MuJoCo's flex vertices carry mass and its contacts are soft constraints whose stiffness scales with that "
+        "mass: at the real density (1100 kg/m^3) "
+        "the vertices sink through the plate by nearly the whole press, whatever solimp or a 0.1 ms step, so the "
+        "rows that carry load scale the masses up, which slows the body's own dynamics (its normal force is still "
+        "building when the press ends). (2) Contacts are per vertex against the plane, for interior vertices too: "
+        "where the body sinks past its first layer, those count. (3) MuJoCo has one friction coefficient "
+        "(ours static 1.0, kinetic 0.8: it gets 0.8) and no true stick: a contact inside the cone creeps at a "
+        "speed its regularisation sets, so its friction force depends on the slide speed and the stick counts "
+        "above are its cone test, not ours. (4) Flex elasticity is explicit under Euler and is no longer taken "
+        "implicitly by `implicit`/`implicitfast` (MuJoCo refuses the model); only `discrete` is stable at 1 ms. "
+        "(5) MuJoCo's cost includes building the contact list and the constraint solve over every contact; it runs "
+        "single-threaded here as ours does.\n"
+    )
+    return lines
 
 
 DEFAULT_TOLERANCE = FingertipConfig().surface_tolerance
@@ -179,6 +357,8 @@ def write_results(
     reference: tradeoff.Variant,
     args: argparse.Namespace,
     elapsed: float,
+    *,
+    flex: dict[str, Any] | None = None,
 ) -> None:
     lines = [
         "# Speed-accuracy trade (`fingertip-sim bench`)\n",
@@ -317,6 +497,8 @@ def write_results(
             mrows,
         )
     )
+    if flex is not None:
+        lines += flex_lines(flex)
     lines.append("\n## Cost against contact-node count (hemisphere, 1 mm depth, sliding, 1 ms step)\n")
     srows = []
     for tier in dict.fromkeys(t for t, _, _ in scaling):
@@ -331,6 +513,7 @@ def write_results(
         "measurements": [dataclasses.asdict(m) for m in ms],
         "scaling": scaling,
         "mujoco": dataclasses.asdict(mj) if mj else None,
+        "mujoco_flex": flex,
         "ours_per_step_us": {t: {"stepped": a, "batch": b, "contact_nodes": n} for t, (a, b, n) in ours.items()},
         "reference": dataclasses.asdict(reference),
         "elapsed_s": elapsed,
@@ -379,7 +562,6 @@ def plot_scaling(path: Path, scaling: list[tuple[str, int, float]]) -> None:
 
 
 YAW_SECTION = "## Cost of yaw (default hemisphere, 1 ms step)"
-BENCH_PROFILE = {"depth": 1e-3, "dt": 1e-3, "press_time": 0.05, "speed": 5e-3, "slide_distance": 4.5e-3}
 
 
 def write_yaw_cost(args: argparse.Namespace) -> int:
@@ -390,7 +572,7 @@ def write_yaw_cost(args: argparse.Namespace) -> int:
     quick = bool(args.quick)
     load_before = os.getloadavg()
     started = time.time()
-    profile = press_slide_profile(**BENCH_PROFILE)
+    profile = mujoco_profile()
     sampled = {t: (1 if quick else COST_ONLY[t]) for t in tiers if t in COST_ONLY}
     if quick:  # the tests: a short slide, a coarse seed
         profile = profile[:60]
