@@ -81,6 +81,7 @@ from fingertip_sim.ros import lifecycle
 from fingertip_sim.ros.frames import FramePublisher, stamp_of
 from fingertip_sim.ros.gc_monitor import GcPauses
 from fingertip_sim.ros.parameters import NodeConfig, apply_changes, declare_all
+from fingertip_sim.ros.step_profile import StepProfile
 from fingertip_sim.sim.command_intake import CommandIntake
 from fingertip_sim.sim.pacing import Pacer
 from fingertip_sim.sim.pipeline import (
@@ -179,6 +180,7 @@ class FingertipNode(Node):
         self._busy_ns = 0  # compute time per diagnostics window (sum and max over its steps)
         self._busy_max_ns = 0
         self._gc = GcPauses()  # timed from the physics thread's start (``start``) to its end (``stop``)
+        self._profile = StepProfile()  # each step's time by phase (fingertip_sim/ros/step_profile.py)
         self._start_collect_ms = 0.0
 
         reliable = QoSProfile(depth=10)
@@ -543,7 +545,10 @@ class FingertipNode(Node):
         # off 1:1 on the multiples of the diagnostics period, so they fall on output steps (and /clock ticks)
         next_diag = pacer.started_ns if diag_on_wall else round(1e9 / cfg.diagnostics_rate)
         check_graph = not pacer.real_time
+        profile = self._profile
+        marks, pipe_marks, clock_ns = profile.marks, pipe.marks, time.perf_counter_ns
         while not self._stop.is_set():
+            marks[0] = clock_ns()
             if check_graph:
                 self._check_graph(time.monotonic_ns())
             sim_ns = pipe.sim_ns
@@ -566,8 +571,9 @@ class FingertipNode(Node):
                     except CommandError as e:
                         self.get_logger().error(f"scene command refused: {e}")
 
-            t_start = time.monotonic_ns()
+            marks[1] = clock_ns()
             state = pipe.step()
+            marks[5] = clock_ns()
             sim_ns = pipe.sim_ns
             self._steps, self._sim_ns = pipe.k, sim_ns
             stamp_ns = self._t0_wall_ns + sim_ns
@@ -583,14 +589,21 @@ class FingertipNode(Node):
             if pipe.notice:  # force control held at the depth limit short of its set-point
                 self.get_logger().warning(pipe.notice, throttle_duration_sec=1.0)
 
+            marks[6] = clock_ns()
             if pipe.signals_due:
                 self._publish_clock(stamp_ns)
-                self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)
+                marks[7] = clock_ns()
+                self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)  # marks 8 (filled)
+                marks[9] = clock_ns()
                 if self._listened["tf"] or self._recorder is not None:
                     self._frames.on_wrench_step(sim_ns, stamp_ns, pipe.stage.state, pipe.configs, self._recorder)
+                marks[10] = clock_ns()
+            else:
+                marks[7] = marks[8] = marks[9] = marks[10] = marks[6]
             if pipe.cloud_due and (self._recorder is not None or self._cloud_pub.get_subscription_count() > 0):
                 self._publish_clock(stamp_ns)
                 self._publish_cloud(state, stamp_ns, sim_ns, cfg.plate_frame_id)
+            marks[11] = clock_ns()
 
             now = time.monotonic_ns()
             if (now if diag_on_wall else sim_ns) >= next_diag:
@@ -598,6 +611,7 @@ class FingertipNode(Node):
                 diag_window = self._publish_diagnostics(diag_window)
                 next_diag = now + round(1e9 / cfg.diagnostics_rate) if diag_on_wall else (
                     next_diag + round(1e9 / cfg.diagnostics_rate))
+            marks[12] = clock_ns()
             if duration_ns > 0 and sim_ns >= duration_ns:
                 if diag_window[1] != sim_ns:  # the last status, unless the periodic one was just published
                     self._publish_diagnostics(diag_window)
@@ -608,10 +622,11 @@ class FingertipNode(Node):
                 self._finish(EXIT_UNHEALTHY if self._health_faults else EXIT_OK)
                 return
 
-            now = time.monotonic_ns()
-            busy = now - t_start
+            marks[13] = now = clock_ns()
+            busy = now - marks[1]  # from the pipeline's step on, as before the profile (perf = monotonic on Linux)
             self._busy_ns += busy
             self._busy_max_ns = max(self._busy_max_ns, busy)
+            profile.end_step(pipe_marks)
             if not pacer.real_time and self._recorder is not None and self._wait_for_recorder(self._recorder):
                 pacer.resume()
             pacer.wait()
@@ -666,8 +681,11 @@ class FingertipNode(Node):
         # during this call never gets a message that a later step changes.
         rec = self._recorder
         listened = self._listened
+        marks = self._profile.marks
         if rec is None and not (listened["wrench"] or listened["ratio"] or listened["phase"]):
+            marks[8] = time.perf_counter_ns()
             return  # off real time with nobody listening and nothing recording: nothing to build
+        wrench: WrenchStamped | None = None
         if all(map(math.isfinite, f)) and all(map(math.isfinite, m)):
             wrench = self._wrench_msg if rec is None else WrenchStamped()
             wrench.header.frame_id = frame_id
@@ -676,14 +694,16 @@ class FingertipNode(Node):
             w = wrench.wrench
             w.force.x, w.force.y, w.force.z = f
             w.torque.x, w.torque.y, w.torque.z = m
-            if listened["wrench"]:
-                self._wrench_pub.publish(wrench)
-            if rec is not None:
-                self._record_to(rec, "~/wrench", wrench, sim_ns)
         ratio = self._ratio_msg if rec is None else Float32()
         phase = self._phase_msg if rec is None else UInt8()
         ratio.data = float(state.stick_ratio)
         phase.data = int(state.phase)
+        marks[8] = time.perf_counter_ns()
+        if wrench is not None:
+            if listened["wrench"]:
+                self._wrench_pub.publish(wrench)
+            if rec is not None:
+                self._record_to(rec, "~/wrench", wrench, sim_ns)
         if listened["ratio"]:
             self._ratio_pub.publish(ratio)
         if listened["phase"]:
@@ -794,6 +814,12 @@ class FingertipNode(Node):
             "record_durable_sim_s": self._durable_sim_s(rec),
             "record_wait_s": f"{self._record_wait_ns * 1e-9:.3f}",
         }
+        # the window's steps by phase (fingertip_sim/ros/step_profile.py): mean and median of each, in us
+        profiled, phases = self._profile.summary()
+        values["profile_steps"] = str(profiled)
+        for phase_name, (mean_us, median_us) in phases.items():
+            values[f"profile_{phase_name}_mean_us"] = f"{mean_us:.2f}"
+            values[f"profile_{phase_name}_median_us"] = f"{median_us:.2f}"
         status = DiagnosticStatus(
             level=level,
             name=f"{self.get_fully_qualified_name()}: fingertip sensor",

@@ -26,7 +26,9 @@ reset returns model, stage and loadcell to their initial state, not the clock).
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Callable, Mapping
+from time import perf_counter_ns
 from typing import Any, Protocol
 
 import numpy as np
@@ -128,6 +130,8 @@ class Pipeline:
         self.health_faults = 0
         self.saturation_count = 0
         self._next_cloud_ns = 0
+        # perf_counter_ns after the stage, the model and its health check: the node's step profile reads them
+        self.marks = array("q", bytes(24))
 
     # ------------------------------------------------------------------ model
     def build_model(self, config: FingertipConfig) -> ContactModel:
@@ -192,14 +196,18 @@ class Pipeline:
     def step(self) -> ContactState:
         """One physics step (module docstring); returns the new state (no contact after a fault)."""
         dt = self.dt
+        marks = self.marks
         was_saturated = self.stage.force_saturated
         stage_in = self.stage.step(dt, float(self.state.force[2]))
         self.notice = "" if was_saturated or not self.stage.force_saturated else self._saturation_notice()
         t_after = (self.sim_ns + self.period_ns) * 1e-9
+        marks[0] = perf_counter_ns()
         try:
             state = self.model.step(stage_in, dt)
+            marks[1] = perf_counter_ns()
             self.fault = "" if finite_summary(state) else f"non-finite model state at t = {t_after:.6f} s"
         except Exception as e:  # a failing model step is a fault of the session, not of the caller
+            marks[1] = perf_counter_ns()
             self.fault = f"model step failed at t = {t_after:.6f} s: {e}"
         self.k += 1
         self.sim_ns = sim_ns = self.k * self.period_ns
@@ -208,6 +216,7 @@ class Pipeline:
             self.model.reset()
             state = no_contact_state()
         self.state = state
+        marks[2] = perf_counter_ns()
         self.signals_due = self.k % self.decimation == 0
         if self.signals_due:
             reading = self.loadcell.sample(state.force, state.moment, dt * self.decimation)

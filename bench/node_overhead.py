@@ -1,0 +1,245 @@
+"""Benchmark: the node's per-step time by phase, the model step beside everything else, per tier, in one run each.
+
+Not a unit test; run it by hand and commit its output (``bench/NODE_OVERHEAD.md``)::
+
+    . scripts/env.sh && python bench/node_overhead.py --json bench/node_overhead.json --out bench/NODE_OVERHEAD.md
+
+For each tier it starts ``fingertip_node`` (default hemisphere, 1 kHz physics and outputs, resolved as ``ros2 run``
+resolves it) and drives it as bench/node_rate.py does: pressed 1 mm, slid back and forth at 5 mm/s, ``~/wrench``
+and ``~/contact/nodes`` (100 Hz) subscribed from this process, no recording. The figures are the node's own: its
+physics thread marks every phase boundary with ``time.perf_counter_ns`` (fingertip_sim/ros/step_profile.py) and
+reports each phase's mean and median per diagnostics window (1 s) in ``/diagnostics`` (``profile_*`` keys).
+Over the measurement window this reports the mean (over every step) and the median of the windows' medians.
+
+``--before OLD.json`` puts an earlier run's figures (``--json`` of that run) beside this one's.
+"""
+
+# rclpy's public API is only partly annotated.
+# mypy: disable-error-code="no-untyped-call"
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+import timeit
+from array import array
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Float64
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from node_rate import HEMISPHERE, NS, Probe, spin_for, start_node, stop_node  # the node-rate bench's own probe
+
+from fingertip_sim.ros.step_profile import PHASES, WIDTH, StepProfile
+
+ROOT = Path(__file__).resolve().parents[1]
+# reported in this order; "overhead" = total - model
+ORDER = ("commands", "stage", "model", "health", "loadcell", "bookkeeping", "clock", "fill", "publish", "tf",
+         "cloud", "diagnostics", "total", "overhead")
+LABEL = {
+    "commands": "command take (6 topics) and apply",
+    "stage": "stage step",
+    "model": "**model step**",
+    "health": "finite check of the state",
+    "loadcell": "loadcell sample",
+    "bookkeeping": "bookkeeping (fault checks, step time)",
+    "clock": "/clock (off at 1:1)",
+    "fill": "message fill (wrench, ratio, phase)",
+    "publish": "publish (wrench, ratio, phase)",
+    "tf": "/tf (100 Hz) and its check",
+    "cloud": "~/contact/nodes (100 Hz) and its check",
+    "diagnostics": "/diagnostics (1 Hz) and its check",
+    "total": "**step, all phases**",
+    "overhead": "**outside the model step**",
+}
+assert set(ORDER) == {*PHASES, "overhead"}
+
+
+class ProfileProbe(Probe):
+    """node_rate's probe, also keeping every diagnostics status of the node while recording."""
+
+    def __init__(self) -> None:
+        super().__init__(("depth", "velocity"))
+        self.windows: list[dict[str, str]] = []
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        super()._on_diag(msg)
+        if self.recording:
+            self.windows.extend({kv.key: kv.value for kv in s.values} for s in msg.status if s.name.startswith(NS))
+
+
+def measure(tier: str, seconds: float, rate: int) -> dict[str, Any]:
+    probe = ProfileProbe()
+    params: dict[str, object] = {"rate": rate, "wrench_rate": rate, "cloud_rate": 100, "start_wait": 10.0,
+                                 "model.tier": tier}
+    proc = start_node(params, dict(os.environ))
+    try:
+        while not probe.arrivals:
+            rclpy.spin_once(probe, timeout_sec=0.01)
+            if proc.poll() is not None:
+                raise SystemExit(f"node exited with {proc.returncode}")
+        while any(pub.get_subscription_count() == 0 for pub in probe.cmd.values()):
+            rclpy.spin_once(probe, timeout_sec=0.01)
+        kind, value = HEMISPHERE.press
+        probe.cmd[kind].publish(Float64(data=value))
+        spin_for(probe, 1.0)
+        direction = 1.0
+        probe.cmd["velocity"].publish(Float64(data=HEMISPHERE.speed))
+        spin_for(probe, 1.0)  # warm-up: first slip
+        probe.recording = True
+        probe.clouds = 0
+        end = time.monotonic() + seconds
+        next_flip = time.monotonic() + HEMISPHERE.stroke / 2.0
+        while time.monotonic() < end:
+            rclpy.spin_once(probe, timeout_sec=0.01)
+            if time.monotonic() >= next_flip:
+                direction = -direction
+                probe.cmd["velocity"].publish(Float64(data=direction * HEMISPHERE.speed))
+                next_flip += HEMISPHERE.stroke
+        probe.recording = False
+    finally:
+        stop_node(proc)
+        probe.destroy_node()
+    windows = probe.windows[1:]  # the first one began before the measurement
+    if not windows:
+        raise SystemExit(f"{tier}: no diagnostics window within the measurement")
+    steps = [int(w["profile_steps"]) for w in windows]
+    phases = {}
+    for name in ORDER:
+        means = [float(w[f"profile_{name}_mean_us"]) for w in windows]
+        medians = [float(w[f"profile_{name}_median_us"]) for w in windows]
+        phases[name] = {
+            "mean_us": sum(m * n for m, n in zip(means, steps, strict=True)) / sum(steps),
+            "median_us": statistics.median(medians),
+        }
+    last = windows[-1]
+    return {
+        "tier": tier, "rate": rate, "windows": len(windows), "steps": sum(steps), "phases": phases,
+        "n_contact": last.get("n_contact", "?"), "overruns": last.get("overruns", "?"),
+        "node_steps": last.get("steps", "?"), "clouds": probe.clouds,
+    }
+
+
+def mark_cost_ns() -> tuple[float, float]:
+    """What the profile costs a step in this interpreter: (one mark, end_step) [ns]."""
+    marks, pipe = array("q", bytes(8 * WIDTH)), array("q", bytes(24))
+    profile = StepProfile()
+    clock_ns = time.perf_counter_ns
+    n = 200_000
+    one = min(timeit.repeat("marks[3] = clock_ns()", globals=locals(), number=n, repeat=5)) / n * 1e9
+    empty = min(timeit.repeat("pass", number=n, repeat=5)) / n * 1e9
+    end = min(timeit.repeat("profile.end_step(pipe)", globals=locals(), number=n, repeat=5)) / n * 1e9
+    return one - empty, end - empty
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "?"
+
+
+def cell(run: dict[str, Any] | None, name: str) -> str:
+    if run is None:
+        return "-"
+    p = run["phases"][name]
+    return f"{p['mean_us']:.1f} / {p['median_us']:.1f}"
+
+
+def report(runs: list[dict[str, Any]], before: list[dict[str, Any]] | None, meta: dict[str, Any]) -> str:
+    tiers = [r["tier"] for r in runs]
+    old = {r["tier"]: r for r in before or []}
+    lines = [
+        "# Node overhead: the step by phase, per tier (bench/node_overhead.py)",
+        "",
+        f"Measured {meta['when']} on {platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, commit {meta['commit']}; shared machine, load average {meta['load_start']} "
+        f"at the start and {meta['load_end']} at the end (other jobs ran). Node: default hemisphere (949 contact "
+        f"nodes), {runs[0]['rate']} Hz physics and outputs, pressed 1 mm and slid back and forth at 5 mm/s; "
+        "`~/wrench` and `~/contact/nodes` (100 Hz) subscribed from the benchmark's process, no recording; "
+        f"{meta['seconds']:g} s measured per tier. Figures are the node's own (`profile_*` keys of `/diagnostics`, "
+        "fingertip_sim/ros/step_profile.py): per step, mean over every step / median of the 1 s windows' medians, "
+        "in us. The pacer's sleep is not in any phase.",
+        "",
+    ]
+    head = "| phase | " + " | ".join(
+        (f"`{t}` before | `{t}` after" if before else f"`{t}`") for t in tiers) + " |"
+    lines += [head, "|---|" + "---|" * (len(tiers) * (2 if before else 1))]
+    for name in ORDER:
+        cells = []
+        for r in runs:
+            if before:
+                cells.append(cell(old.get(r["tier"]), name))
+            cells.append(cell(r, name))
+        lines.append(f"| {LABEL[name]} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "| run | " + " | ".join(f"`{r['tier']}`" for r in runs) + " |",
+        "|---|" + "---|" * len(runs),
+        "| steps measured (windows) | " + " | ".join(f"{r['steps']} ({r['windows']})" for r in runs) + " |",
+        "| node overruns / steps at the end | " + " | ".join(f"{r['overruns']} / {r['node_steps']}" for r in runs)
+        + " |",
+        "| clouds received | " + " | ".join(str(r["clouds"]) for r in runs) + " |",
+        "| outside the model, share of the step (mean) | " + " | ".join(
+            f"{100 * r['phases']['overhead']['mean_us'] / r['phases']['total']['mean_us']:.0f} %" for r in runs)
+        + " |",
+        "",
+        f"The profile itself: one mark {meta['mark_ns']:.0f} ns, filing a step's row {meta['end_step_ns']:.0f} ns "
+        f"(this interpreter, timeit); 14 marks a step, so ~{(14 * meta['mark_ns'] + meta['end_step_ns']) * 1e-3:.1f} "
+        "us of every step's figures above are the measurement.",
+        "",
+    ]
+    if before:
+        b = before[0].get("meta", {})
+        lines += [f"Before: commit {b.get('commit', '?')}, measured {b.get('when', '?')}, load average "
+                  f"{b.get('load_start', '?')} at the start and {b.get('load_end', '?')} at the end.", ""]
+    return "\n".join(lines)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=30.0, help="measurement window per tier [s]")
+    parser.add_argument("--rate", type=int, default=1000)
+    parser.add_argument("--tiers", nargs="*", default=["lumped", "bundle", "surface"])
+    parser.add_argument("--out", default=None, help="write the Markdown report here")
+    parser.add_argument("--json", default=None, help="write the figures here (for a later --before)")
+    parser.add_argument("--before", default=None, help="an earlier --json: its figures beside this run's")
+    parser.add_argument("--domain", type=int, default=64, help="ROS_DOMAIN_ID")
+    args = parser.parse_args()
+    os.environ["ROS_DOMAIN_ID"] = str(args.domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    before = json.loads(Path(args.before).read_text()) if args.before else None
+    mark_ns, end_step_ns = mark_cost_ns()
+    meta: dict[str, Any] = {
+        "when": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "commit": git_commit(),
+        "load_start": f"{os.getloadavg()[0]:.1f}", "seconds": args.seconds, "mark_ns": mark_ns,
+        "end_step_ns": end_step_ns,
+    }
+    rclpy.init()
+    runs = []
+    for tier in args.tiers:
+        r = measure(tier, args.seconds, args.rate)
+        print(json.dumps(r), flush=True)
+        runs.append(r)
+    rclpy.try_shutdown()
+    meta["load_end"] = f"{os.getloadavg()[0]:.1f}"
+    text = report(runs, before, meta)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text)
+    if args.json:
+        Path(args.json).write_text(json.dumps([{**r, "meta": meta} for r in runs], indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
