@@ -63,6 +63,18 @@ LABEL = {
 assert set(ORDER) == {*PHASES, "overhead"}
 
 
+def thread_cpu_ticks(pid: int) -> dict[int, int]:
+    """utime + stime [clock ticks] of every thread of ``pid`` (Linux /proc)."""
+    out = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        out[int(task.name)] = int(fields[11]) + int(fields[12])  # fields 14 and 15 of stat(5)
+    return out
+
+
 class ProfileProbe(Probe):
     """node_rate's probe, also keeping every diagnostics status of the node while recording."""
 
@@ -96,6 +108,7 @@ def measure(tier: str, seconds: float, rate: int) -> dict[str, Any]:
         spin_for(probe, 1.0)  # warm-up: first slip
         probe.recording = True
         probe.clouds = 0
+        cpu0, wall0 = thread_cpu_ticks(proc.pid), time.monotonic()
         end = time.monotonic() + seconds
         next_flip = time.monotonic() + HEMISPHERE.stroke / 2.0
         while time.monotonic() < end:
@@ -105,6 +118,7 @@ def measure(tier: str, seconds: float, rate: int) -> dict[str, Any]:
                 probe.cmd["velocity"].publish(Float64(data=direction * HEMISPHERE.speed))
                 next_flip += HEMISPHERE.stroke
         probe.recording = False
+        cpu1, wall1 = thread_cpu_ticks(proc.pid), time.monotonic()
     finally:
         stop_node(proc)
         probe.destroy_node()
@@ -121,10 +135,16 @@ def measure(tier: str, seconds: float, rate: int) -> dict[str, Any]:
             "median_us": statistics.median(medians),
         }
     last = windows[-1]
+    # the physics thread: the node's busiest thread over the window (CPU time, whatever the descheduling)
+    busiest = max(cpu1, key=lambda t: cpu1[t] - cpu0.get(t, 0))
+    tick_s = 1.0 / os.sysconf("SC_CLK_TCK")
+    cpu_us = (cpu1[busiest] - cpu0.get(busiest, 0)) * tick_s / ((wall1 - wall0) * rate) * 1e6
+    process_us = (sum(cpu1.values()) - sum(cpu0.get(t, 0) for t in cpu1)) * tick_s / ((wall1 - wall0) * rate) * 1e6
     return {
         "tier": tier, "rate": rate, "windows": len(windows), "steps": sum(steps), "phases": phases,
         "n_contact": last.get("n_contact", "?"), "overruns": last.get("overruns", "?"),
-        "node_steps": last.get("steps", "?"), "clouds": probe.clouds,
+        "node_steps": last.get("steps", "?"), "clouds": probe.clouds, "thread_cpu_us": cpu_us,
+        "process_cpu_us": process_us,
     }
 
 
@@ -188,6 +208,14 @@ def report(runs: list[dict[str, Any]], before: list[dict[str, Any]] | None, meta
         "| steps measured (windows) | " + " | ".join(f"{r['steps']} ({r['windows']})" for r in runs) + " |",
         "| node overruns / steps at the end | " + " | ".join(f"{r['overruns']} / {r['node_steps']}" for r in runs)
         + " |",
+        "| physics thread CPU time per step (/proc, whole window) | " + " | ".join(
+            f"{r['thread_cpu_us']:.1f} us" + (f" (before {old[r['tier']]['thread_cpu_us']:.1f})"
+                                              if r["tier"] in old and "thread_cpu_us" in old[r["tier"]] else "")
+            for r in runs) + " |",
+        "| node process CPU time per step, all threads | " + " | ".join(
+            f"{r['process_cpu_us']:.1f} us" + (f" (before {old[r['tier']]['process_cpu_us']:.1f})"
+                                               if r["tier"] in old and "process_cpu_us" in old[r["tier"]] else "")
+            for r in runs) + " |",
         "| clouds received | " + " | ".join(str(r["clouds"]) for r in runs) + " |",
         "| outside the model, share of the step (mean) | " + " | ".join(
             f"{100 * r['phases']['overhead']['mean_us'] / r['phases']['total']['mean_us']:.0f} %" for r in runs)

@@ -22,6 +22,7 @@ from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
+from fingertip_sim.ros.wire import TFMessageWire
 from fingertip_sim.sim.frames import Transform, loadcell_to_fingertip, plate_to_loadcell
 from fingertip_sim.sim.stage import StageState
 
@@ -55,6 +56,11 @@ class FramePublisher:
         self._next_ns = 0
         self._static: Any = None  # the last /tf_static message, re-sent when its frame ids change
         self._static_in: weakref.ref[Any] | None = None  # the recorder that has it
+        self._wire: TFMessageWire | None = None  # /tf serialised here while nothing records (rebuilt on new frame ids)
+
+    def due(self, sim_ns: int) -> bool:
+        """Whether ``on_wrench_step`` at ``sim_ns`` publishes: the caller builds the stage state only then."""
+        return bool(self.publishers) and sim_ns >= self._next_ns
 
     def on_wrench_step(self, sim_ns: int, stamp_ns: int, stage: StageState, configs: Any, recorder: Any) -> None:
         """Publish (and record) the transforms if one is due at this wrench step."""
@@ -68,13 +74,21 @@ class FramePublisher:
         self._publish_static(node_cfg.world_frame_id, node_cfg.plate_frame_id, stamp_ns, recorder)
         loadcell = plate_to_loadcell(model_cfg, stage.depth, stage.x, stage.theta)
         tip = loadcell_to_fingertip(model_cfg, stage.theta)
+        if recorder is None:  # bytes, as fingertip_sim/ros/wire.py writes them: rclpy's conversion costs more
+            frames = ((node_cfg.plate_frame_id, node_cfg.frame_id), (node_cfg.frame_id, node_cfg.fingertip_frame_id))
+            wire = self._wire
+            if wire is None or wire.frames != frames:
+                wire = self._wire = TFMessageWire(frames)
+            sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+            self._tf_pub.publish(wire.pack(sec, nanosec, [(*loadcell.translation, *loadcell.rotation),
+                                                          (*tip.translation, *tip.rotation)]))
+            return
         msg = self._msg_type(transforms=[
             self._transform(node_cfg.plate_frame_id, node_cfg.frame_id, stamp_ns, loadcell),
             self._transform(node_cfg.frame_id, node_cfg.fingertip_frame_id, stamp_ns, tip),
         ])
         self._tf_pub.publish(msg)
-        if recorder is not None:
-            recorder.write(TF_TOPIC, msg, stamp_ns)
+        recorder.write(TF_TOPIC, msg, stamp_ns)
 
     def _publish_static(self, world: str, plate: str, stamp_ns: int, recorder: Any) -> None:
         static = self._static

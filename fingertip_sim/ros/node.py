@@ -82,6 +82,7 @@ from fingertip_sim.ros.frames import FramePublisher, stamp_of
 from fingertip_sim.ros.gc_monitor import GcPauses
 from fingertip_sim.ros.parameters import NodeConfig, apply_changes, declare_all
 from fingertip_sim.ros.step_profile import StepProfile
+from fingertip_sim.ros.wire import WrenchStampedWire, float32_wire, uint8_wire
 from fingertip_sim.sim.command_intake import CommandIntake
 from fingertip_sim.sim.pacing import Pacer
 from fingertip_sim.sim.pipeline import (
@@ -184,7 +185,7 @@ class FingertipNode(Node):
         self._start_collect_ms = 0.0
 
         reliable = QoSProfile(depth=10)
-        self._wrench_msg, self._ratio_msg, self._phase_msg = WrenchStamped(), Float32(), UInt8()  # reused (below)
+        self._wrench_wire = WrenchStampedWire(cfg.frame_id)  # ~/wrench serialised here (_publish_signals)
         self._wrench_pub = self.create_publisher(WrenchStamped, "~/wrench", qos_profile_sensor_data)
         self._cloud_pub = self.create_publisher(PointCloud2, "~/contact/nodes", reliable)
         self._ratio_pub = self.create_publisher(Float32, "~/contact/stick_ratio", reliable)
@@ -595,7 +596,7 @@ class FingertipNode(Node):
                 marks[7] = clock_ns()
                 self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)  # marks 8 (filled)
                 marks[9] = clock_ns()
-                if self._listened["tf"] or self._recorder is not None:
+                if (self._listened["tf"] or self._recorder is not None) and self._frames.due(sim_ns):
                     self._frames.on_wrench_step(sim_ns, stamp_ns, pipe.stage.state, pipe.configs, self._recorder)
                 marks[10] = clock_ns()
             else:
@@ -674,43 +675,39 @@ class FingertipNode(Node):
     def _publish_signals(self, frame_id: str, state: ContactState, stamp_ns: int, sim_ns: int) -> None:
         reading = self._pipe.reading
         assert reading is not None  # sampled by the pipeline on every output step
-        f, m = reading.force.tolist(), reading.moment.tolist()
-        # While recording, fresh messages: the recorder serialises them later on its own thread. Otherwise one
-        # message per topic serves every step (publish serialises it at once; building a WrenchStamped costs
-        # ~15 us, a step of the default bundle ~20 us). The recorder is read once, so a recording that starts
-        # during this call never gets a message that a later step changes.
+        values = reading.values
+        # Published as serialised bytes (fingertip_sim/ros/wire.py): rclpy's conversion of a message object costs
+        # more than the middleware's send. While recording, message objects for the recorder too (it serialises
+        # them later on its own thread). The recorder is read once, so a recording that starts during this call
+        # gets all of this step's messages or none.
         rec = self._recorder
         listened = self._listened
         marks = self._profile.marks
         if rec is None and not (listened["wrench"] or listened["ratio"] or listened["phase"]):
             marks[8] = time.perf_counter_ns()
             return  # off real time with nobody listening and nothing recording: nothing to build
-        wrench: WrenchStamped | None = None
-        if all(map(math.isfinite, f)) and all(map(math.isfinite, m)):
-            wrench = self._wrench_msg if rec is None else WrenchStamped()
-            wrench.header.frame_id = frame_id
-            stamp = wrench.header.stamp
-            stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-            w = wrench.wrench
-            w.force.x, w.force.y, w.force.z = f
-            w.torque.x, w.torque.y, w.torque.z = m
-        ratio = self._ratio_msg if rec is None else Float32()
-        phase = self._phase_msg if rec is None else UInt8()
-        ratio.data = float(state.stick_ratio)
-        phase.data = int(state.phase)
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        wire = self._wrench_wire
+        if wire.frame_id != frame_id:  # frame_id is a parameter: changed at run time
+            wire = self._wrench_wire = WrenchStampedWire(frame_id)
+        wrench = wire.pack(sec, nanosec, *values) if all(map(math.isfinite, values)) else None
+        ratio_value, phase_value = float(state.stick_ratio), int(state.phase)
+        ratio, phase = float32_wire(ratio_value), uint8_wire(phase_value)
+        if rec is not None:
+            wrench_msg = _wrench_message(frame_id, sec, nanosec, values) if wrench is not None else None
+            ratio_msg, phase_msg = Float32(data=ratio_value), UInt8(data=phase_value)
         marks[8] = time.perf_counter_ns()
-        if wrench is not None:
-            if listened["wrench"]:
-                self._wrench_pub.publish(wrench)
-            if rec is not None:
-                self._record_to(rec, "~/wrench", wrench, sim_ns)
+        if wrench is not None and listened["wrench"]:
+            self._wrench_pub.publish(wrench)
+        if rec is not None and wrench_msg is not None:
+            self._record_to(rec, "~/wrench", wrench_msg, sim_ns)
         if listened["ratio"]:
             self._ratio_pub.publish(ratio)
         if listened["phase"]:
             self._phase_pub.publish(phase)
         if rec is not None:
-            self._record_to(rec, "~/contact/stick_ratio", ratio, sim_ns)
-            self._record_to(rec, "~/contact/phase", phase, sim_ns)
+            self._record_to(rec, "~/contact/stick_ratio", ratio_msg, sim_ns)
+            self._record_to(rec, "~/contact/phase", phase_msg, sim_ns)
 
     def _publish_cloud(self, state: ContactState, stamp_ns: int, sim_ns: int, frame_id: str) -> None:
         pts = cloud_points(state)
@@ -833,6 +830,15 @@ class FingertipNode(Node):
         self._diag_pub.publish(msg)
         self._record("/diagnostics", msg, self._sim_ns)
         return now, self._sim_ns, self._steps
+
+
+def _wrench_message(frame_id: str, sec: int, nanosec: int, values: tuple[float, ...]) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    w = msg.wrench
+    w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z = values
+    return msg
 
 
 def _never_called(_msg: Float64) -> None:

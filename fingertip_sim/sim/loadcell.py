@@ -36,6 +36,7 @@ with temperature; ``tare()`` zeroes the current (noise-free) reading, as ATI's b
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
@@ -98,17 +99,28 @@ class LoadcellConfig:
 _NONE_SATURATED = (False, False, False, False, False, False)
 
 
-@dataclasses.dataclass(frozen=True)
-class Reading:
-    """One sensor sample: force [N] and moment [N m] in the loadcell frame, and which axes saturated."""
+class Reading(NamedTuple):
+    """One sensor sample in the loadcell frame: Fx Fy Fz [N], Tx Ty Tz [N m] as floats, and which axes saturated.
 
-    force: FloatArray
-    moment: FloatArray
+    A named tuple: built once per sample on the node's every step, where a frozen dataclass costs ~1 us more.
+    """
+
+    values: tuple[float, float, float, float, float, float]
     saturated: tuple[bool, bool, bool, bool, bool, bool]
 
     @property
+    def force(self) -> FloatArray:
+        """Fx, Fy, Fz [N]."""
+        return np.array(self.values[:3])
+
+    @property
+    def moment(self) -> FloatArray:
+        """Tx, Ty, Tz [N m]."""
+        return np.array(self.values[3:])
+
+    @property
     def any_saturated(self) -> bool:
-        return any(self.saturated)
+        return self.saturated is not _NONE_SATURATED and any(self.saturated)
 
     def saturated_axes(self) -> list[str]:
         return [a for a, s in zip(AXES, self.saturated, strict=True) if s]
@@ -168,25 +180,37 @@ class Loadcell:
 
     def sample(self, force: FloatArray, moment: FloatArray, dt: float) -> Reading:
         """The reading for a true wrench (plate on fingertip, loadcell frame); ``dt`` [s] since the last sample."""
-        # Six axes are too few for numpy to pay off per call: plain floats, normals drawn in blocks
+        # Six axes are too few for numpy to pay off per call: plain floats, normals drawn in blocks, the six axes
+        # written out (a comprehension over zip costs ~1 us a stage; bench/NODE_OVERHEAD.md)
         if self._next >= len(self._normals):
             self._normals = self._rng.standard_normal((1024, 12)).tolist()
             self._next = 0
         z = self._normals[self._next]
         self._next += 1
-        bias = self._bias
+        b0, b1, b2, b3, b4, b5 = self._bias
         if dt > 0.0:
             sq = dt**0.5
-            bias = [b + d * sq * zi for b, d, zi in zip(bias, self._drift, z[6:], strict=True)]
-            self._bias = bias
-        true = (*force.tolist(), *moment.tolist())
-        raw = [t + b for t, b in zip(true, bias, strict=True)]
+            d0, d1, d2, d3, d4, d5 = self._drift
+            b0, b1, b2 = b0 + d0 * sq * z[6], b1 + d1 * sq * z[7], b2 + d2 * sq * z[8]
+            b3, b4, b5 = b3 + d3 * sq * z[9], b4 + d4 * sq * z[10], b5 + d5 * sq * z[11]
+            self._bias = [b0, b1, b2, b3, b4, b5]
+        fx, fy, fz = force.tolist()
+        tx, ty, tz = moment.tolist()
+        raw = [fx + b0, fy + b1, fz + b2, tx + b3, ty + b4, tz + b5]
         saturated = _NONE_SATURATED
-        if any(abs(r) > lim for r, lim in zip(raw, self._ranges, strict=True)):
+        r0, r1, r2, r3, r4, r5 = raw
+        l0, l1, l2, l3, l4, l5 = self._ranges
+        if abs(r0) > l0 or abs(r1) > l1 or abs(r2) > l2 or abs(r3) > l3 or abs(r4) > l4 or abs(r5) > l5:
             saturated = tuple(abs(r) > lim for r, lim in zip(raw, self._ranges, strict=True))  # type: ignore[assignment]
             raw = [min(max(r, -lim), lim) for r, lim in zip(raw, self._ranges, strict=True)]
+            r0, r1, r2, r3, r4, r5 = raw
         self._last_raw = raw
-        out = [r - o + sd * zi for r, o, sd, zi in zip(raw, self._offset, self._noise, z[:6], strict=True)]
+        o0, o1, o2, o3, o4, o5 = self._offset
+        s0, s1, s2, s3, s4, s5 = self._noise
+        v0, v1, v2 = r0 - o0 + s0 * z[0], r1 - o1 + s1 * z[1], r2 - o2 + s2 * z[2]
+        v3, v4, v5 = r3 - o3 + s3 * z[3], r4 - o4 + s4 * z[4], r5 - o5 + s5 * z[5]
         if self._config.quantise:
-            out = [round(v / q) * q for v, q in zip(out, self._res, strict=True)]
-        return Reading(force=np.array(out[:3]), moment=np.array(out[3:]), saturated=saturated)
+            q0, q1, q2, q3, q4, q5 = self._res
+            v0, v1, v2 = round(v0 / q0) * q0, round(v1 / q1) * q1, round(v2 / q2) * q2
+            v3, v4, v5 = round(v3 / q3) * q3, round(v4 / q4) * q4, round(v5 / q5) * q5
+        return Reading((v0, v1, v2, v3, v4, v5), saturated)
