@@ -72,6 +72,8 @@ class FramePublisher:
         if self._next_ns <= sim_ns:  # a rate change or a long gap: the next one a period from now, no burst
             self._next_ns = sim_ns + period
         self._publish_static(node_cfg.world_frame_id, node_cfg.plate_frame_id, stamp_ns, recorder)
+        if recorder is None and self._tf_pub.get_subscription_count() == 0:
+            return  # /tf keeps no sample for a later subscriber: a publish to no one is ~10 us for nothing
         loadcell = plate_to_loadcell(model_cfg, stage.depth, stage.x, stage.theta)
         tip = loadcell_to_fingertip(model_cfg, stage.theta)
         if recorder is None:  # bytes, as fingertip_sim/ros/wire.py writes them: rclpy's conversion costs more

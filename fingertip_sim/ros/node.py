@@ -82,7 +82,7 @@ from fingertip_sim.ros.frames import FramePublisher, stamp_of
 from fingertip_sim.ros.gc_monitor import GcPauses
 from fingertip_sim.ros.parameters import NodeConfig, apply_changes, declare_all
 from fingertip_sim.ros.step_profile import StepProfile
-from fingertip_sim.ros.wire import WrenchStampedWire, float32_wire, uint8_wire
+from fingertip_sim.ros.wire import PointCloud2Wire, WrenchStampedWire, float32_wire, uint8_wire
 from fingertip_sim.sim.command_intake import CommandIntake
 from fingertip_sim.sim.pacing import Pacer
 from fingertip_sim.sim.pipeline import (
@@ -216,6 +216,7 @@ class FingertipNode(Node):
         self.create_service(SetBool, "~/record", self._on_record, callback_group=srv_group)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._cloud_fields = _cloud_fields()
+        self._cloud_wire = PointCloud2Wire(cfg.plate_frame_id, CLOUD_FIELDS)  # ~/contact/nodes unless recording
         self.get_logger().info(
             f"fingertip_node: {self._configs['model.'].shape}, tier {self._configs['model.'].tier}, "
             f"{cfg.rate} Hz physics, wrench at {cfg.wrench_rate} Hz, "
@@ -683,9 +684,18 @@ class FingertipNode(Node):
         rec = self._recorder
         listened = self._listened
         marks = self._profile.marks
-        if rec is None and not (listened["wrench"] or listened["ratio"] or listened["phase"]):
+        wrench_pub, ratio_pub, phase_pub = self._wrench_pub, self._ratio_pub, self._phase_pub
+        if self._pacer.real_time:
+            # asked every step: a publish that reaches no one still costs the middleware ~5 us, the count ~0.4 us,
+            # and none of these volatile topics keeps a sample for a later subscriber (bench/NODE_OVERHEAD.md)
+            to_wrench, to_ratio, to_phase = (wrench_pub.get_subscription_count() > 0,
+                                             ratio_pub.get_subscription_count() > 0,
+                                             phase_pub.get_subscription_count() > 0)
+        else:
+            to_wrench, to_ratio, to_phase = listened["wrench"], listened["ratio"], listened["phase"]
+        if rec is None and not (to_wrench or to_ratio or to_phase):
             marks[8] = time.perf_counter_ns()
-            return  # off real time with nobody listening and nothing recording: nothing to build
+            return  # nobody listening and nothing recording: nothing to build
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         wire = self._wrench_wire
         if wire.frame_id != frame_id:  # frame_id is a parameter: changed at run time
@@ -697,14 +707,14 @@ class FingertipNode(Node):
             wrench_msg = _wrench_message(frame_id, sec, nanosec, values) if wrench is not None else None
             ratio_msg, phase_msg = Float32(data=ratio_value), UInt8(data=phase_value)
         marks[8] = time.perf_counter_ns()
-        if wrench is not None and listened["wrench"]:
-            self._wrench_pub.publish(wrench)
+        if wrench is not None and to_wrench:
+            wrench_pub.publish(wrench)
         if rec is not None and wrench_msg is not None:
             self._record_to(rec, "~/wrench", wrench_msg, sim_ns)
-        if listened["ratio"]:
-            self._ratio_pub.publish(ratio)
-        if listened["phase"]:
-            self._phase_pub.publish(phase)
+        if to_ratio:
+            ratio_pub.publish(ratio)
+        if to_phase:
+            phase_pub.publish(phase)
         if rec is not None:
             self._record_to(rec, "~/contact/stick_ratio", ratio_msg, sim_ns)
             self._record_to(rec, "~/contact/phase", phase_msg, sim_ns)
@@ -715,6 +725,12 @@ class FingertipNode(Node):
         if n and not np.isfinite(pts).all():
             self._cloud_faults += 1
             self._unhealthy_reason = f"non-finite contact node data at t = {sim_ns * 1e-9:.6f} s"
+            return
+        if self._recorder is None:  # bytes (fingertip_sim/ros/wire.py): rclpy's conversion of 9 fields costs more
+            wire = self._cloud_wire
+            if wire.frame_id != frame_id:
+                wire = self._cloud_wire = PointCloud2Wire(frame_id, CLOUD_FIELDS)
+            self._cloud_pub.publish(wire.pack(*divmod(stamp_ns, 1_000_000_000), n, pts.tobytes()))
             return
         msg = PointCloud2()
         msg.header.stamp = stamp_of(stamp_ns)

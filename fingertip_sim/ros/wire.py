@@ -73,3 +73,61 @@ class TFMessageWire:
             parent, child = texts[2 * i], texts[2 * i + 1]
             args += [sec, nanosec, len(parent), parent, len(child), child, *pose]
         return self._struct.pack(*args)
+
+
+class _Layout:
+    """A CDR layout under construction: struct format pieces, aligned from the payload's start."""
+
+    def __init__(self, pos: int = 0) -> None:
+        self.fmt: list[str] = []
+        self.pos = pos
+
+    def add(self, code: str, size: int, count: int = 1) -> None:
+        pad = -self.pos % min(size, 8)
+        self.fmt.append(f"{pad}x{count}{code}" if count > 1 else f"{pad}x{code}")
+        self.pos += pad + size * count
+
+    def text(self, value: str) -> bytes:
+        raw = value.encode() + b"\x00"
+        self.add("I", 4)
+        self.fmt.append(f"{len(raw)}s")
+        self.pos += len(raw)
+        return raw
+
+
+class PointCloud2Wire:
+    """sensor_msgs/PointCloud2 of one row of float32 points, named ``fields`` (4 bytes each, in order), in one
+    ``frame_id``: ``pack(sec, nanosec, n, data)`` with ``data`` the ``n`` points' bytes (little endian)."""
+
+    def __init__(self, frame_id: str, fields: tuple[str, ...], float32: int = 7) -> None:
+        self.frame_id = frame_id
+        head = _Layout()
+        head.add("i", 4)  # stamp
+        head.add("I", 4)
+        self._frame = head.text(frame_id)
+        head.add("I", 4)  # height
+        head.add("I", 4)  # width
+        static = _Layout(head.pos)
+        values: list[object] = [len(fields)]
+        static.add("I", 4)
+        for i, name in enumerate(fields):
+            raw = static.text(name)
+            values += [len(raw), raw, 4 * i, float32, 1]
+            static.add("I", 4)  # offset
+            static.add("B", 1)  # datatype
+            static.add("I", 4)  # count
+        static.add("B", 1)  # is_bigendian (false)
+        values.append(0)
+        self._fields = struct.pack("<" + "".join(static.fmt), *values)
+        tail = _Layout(static.pos)
+        tail.add("I", 4)  # point_step
+        tail.add("I", 4)  # row_step
+        tail.add("I", 4)  # the data's length
+        self._head = struct.Struct("<4s" + "".join(head.fmt) + f"{len(self._fields)}s" + "".join(tail.fmt))
+        self._point = 4 * len(fields)
+
+    def pack(self, sec: int, nanosec: int, n: int, data: bytes) -> bytes:
+        size = n * self._point
+        head = self._head.pack(ENCAPSULATION, sec, nanosec, len(self._frame), self._frame, 1, n, self._fields,
+                               self._point, size, size)
+        return b"".join((head, data, b"\x01"))  # is_dense

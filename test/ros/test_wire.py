@@ -70,3 +70,25 @@ def test_tf_message(names: tuple[str, str, str]) -> None:
     ours = TFMessageWire(frames).pack(1_766_000_123, 456_789, poses)
     assert len(ours) == len(serialize_message(msg))
     assert deserialize_message(ours, TFMessage) == msg
+
+
+@pytest.mark.parametrize(("frame_id", "n"), [("fingertip_plate", 949), ("", 0), ("ab", 3), ("abcdefgh", 1)])
+def test_point_cloud2(frame_id: str, n: int) -> None:
+    import numpy as np
+    from sensor_msgs.msg import PointCloud2, PointField
+
+    from fingertip_sim.ros.wire import PointCloud2Wire
+    from fingertip_sim.sim.pipeline import CLOUD_FIELDS
+
+    pts = np.random.default_rng(n).normal(size=(n, len(CLOUD_FIELDS))).astype(np.float32)
+    msg = PointCloud2()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1_766_000_001, 5_000_000
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = 1, n
+    msg.fields = [PointField(name=f, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                  for i, f in enumerate(CLOUD_FIELDS)]
+    msg.is_bigendian, msg.point_step, msg.row_step, msg.is_dense = False, 36, 36 * n, True
+    msg.data = pts.tobytes()
+    ours = PointCloud2Wire(frame_id, CLOUD_FIELDS).pack(1_766_000_001, 5_000_000, n, pts.tobytes())
+    assert len(ours) == len(serialize_message(msg))
+    assert deserialize_message(ours, PointCloud2) == msg
