@@ -17,9 +17,9 @@ drop messages, since no wall-clock deadline is at stake. A MultiThreadedExecutor
 services and parameters; they hand work to the physics thread through a deque (atomic append/popleft,
 no lock held by the loop), so the loop applies every change between steps. The command topics are not
 served by the executor: the physics thread takes what has arrived on them at the start of every step
-(``fingertip_sim.sim.command_intake``: every command counted and validated, the newest valid set-point of
-each topic applied at that step boundary), so a controller at the physics rate is never queued behind
-the executor.
+from the topics that have a publisher (looked up every 10 ms at 1:1; ``fingertip_sim.sim.command_intake``:
+every command counted and validated, the newest valid set-point of each topic applied at that step
+boundary), so a controller at the physics rate is never queued behind the executor.
 
 The step itself (stage -> model -> loadcell, output decimation, reset, tare) is
 ``fingertip_sim.sim.pipeline.Pipeline``, the same code ``fingertip-sim resimulate`` runs on a recorded
@@ -106,6 +106,9 @@ RECORD_BACKLOG_LIMIT = 5000
 # off real time, who listens (and who commands) is looked up this often (wall time) instead of publishing to nobody
 # and taking from no one every step: that costs ~40 us a step, more than a bundle step (bench/SIM_TIME.md)
 GRAPH_CHECK_INTERVAL_NS = 50_000_000
+# at 1:1, which command topics have a publisher is looked up this often: a take from each of the six topics every
+# step costs ~10 us, more than the lumped model; a new publisher's first commands wait at most this long
+COMMAND_CHECK_INTERVAL_NS = 10_000_000
 _PR_SET_TIMERSLACK = 29
 COMMAND_LOG_TOPIC = "~/command_log"  # recorded only: every stage command with arrival and effect times
 # most commands taken per topic and step: a flood beyond it waits for the next step instead of stalling this one
@@ -199,7 +202,8 @@ class FingertipNode(Node):
         )
         self._clock_msg = Clock()
         self._clock_ns = -1  # the simulated time last published on /clock
-        # which outputs have a subscriber and which command topics a publisher; always all at 1:1 (see _check_graph)
+        # which outputs have a subscriber (off 1:1; at 1:1 always all, and the per-step topics ask each step) and
+        # which command topics a publisher (see _check_graph)
         self._listened = {"wrench": True, "ratio": True, "phase": True, "clock": True, "tf": True}
         self._next_graph_ns = 0
         srv_group = MutuallyExclusiveCallbackGroup()
@@ -546,13 +550,13 @@ class FingertipNode(Node):
         diag_on_wall = pacer.real_time
         # off 1:1 on the multiples of the diagnostics period, so they fall on output steps (and /clock ticks)
         next_diag = pacer.started_ns if diag_on_wall else round(1e9 / cfg.diagnostics_rate)
-        check_graph = not pacer.real_time
+        check_outputs = not pacer.real_time  # at 1:1 outputs are published to whoever subscribes (_publish_signals)
         profile = self._profile
         marks, pipe_marks, clock_ns = profile.marks, pipe.marks, time.perf_counter_ns
         while not self._stop.is_set():
             marks[0] = clock_ns()
-            if check_graph:
-                self._check_graph(time.monotonic_ns())
+            if (now := time.monotonic_ns()) >= self._next_graph_ns:
+                self._check_graph(now, outputs=check_outputs)
             sim_ns = pipe.sim_ns
             # topic commands before queued requests: a command that arrived before a reset must not outlive it
             self._take_commands()
@@ -633,21 +637,23 @@ class FingertipNode(Node):
                 pacer.resume()
             pacer.wait()
 
-    def _check_graph(self, now_ns: int) -> None:
-        """Off real time: every GRAPH_CHECK_INTERVAL_NS, which outputs are subscribed and which commands published.
+    def _check_graph(self, now_ns: int, outputs: bool = True) -> None:
+        """Which command topics have a publisher and, with ``outputs`` (off real time), which outputs a subscriber:
+        every GRAPH_CHECK_INTERVAL_NS off real time, every COMMAND_CHECK_INTERVAL_NS at 1:1 (commands only).
 
         A subscriber or commander that appears is served from the next check on (discovery itself takes longer);
         a command sent meanwhile waits in the keep-all queue, it is not lost.
         """
         if now_ns < self._next_graph_ns:
             return
-        self._next_graph_ns = now_ns + GRAPH_CHECK_INTERVAL_NS
-        listened = self._listened
-        listened["wrench"] = self._wrench_pub.get_subscription_count() > 0
-        listened["ratio"] = self._ratio_pub.get_subscription_count() > 0
-        listened["phase"] = self._phase_pub.get_subscription_count() > 0
-        listened["clock"] = self._clock_pub is not None and self._clock_pub.get_subscription_count() > 0
-        listened["tf"] = any(p.get_subscription_count() > 0 for p in self._frames.publishers)
+        self._next_graph_ns = now_ns + (GRAPH_CHECK_INTERVAL_NS if outputs else COMMAND_CHECK_INTERVAL_NS)
+        if outputs:
+            listened = self._listened
+            listened["wrench"] = self._wrench_pub.get_subscription_count() > 0
+            listened["ratio"] = self._ratio_pub.get_subscription_count() > 0
+            listened["phase"] = self._phase_pub.get_subscription_count() > 0
+            listened["clock"] = self._clock_pub is not None and self._clock_pub.get_subscription_count() > 0
+            listened["tf"] = any(p.get_subscription_count() > 0 for p in self._frames.publishers)
         live = [(kind, sub) for kind, sub in self._cmd_subs if sub.get_publisher_count() > 0]
         # a publisher that sent and left since the last check: its commands are queued still, take them now
         self._take_commands([t for t in self._cmd_live if t not in live])
