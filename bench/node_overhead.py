@@ -11,7 +11,13 @@ physics thread marks every phase boundary with ``time.perf_counter_ns`` (fingert
 reports each phase's mean and median per diagnostics window (1 s) in ``/diagnostics`` (``profile_*`` keys).
 Over the measurement window this reports the mean (over every step) and the median of the windows' medians.
 
-``--before OLD.json`` puts an earlier run's figures (``--json`` of that run) beside this one's.
+``--before OLD.json`` puts an earlier run's figures (``--json`` of that run) beside this one's. ``--before-tree DIR``
+measures an older version in the same run instead, each tier's before and after back to back (the machine is
+shared: its load changes within minutes); DIR holds that version's package, e.g.
+``git archive REV fingertip_sim | tar -x -C DIR``, which the node then imports first (its kernels cached in
+DIR/.numba, compiled at the start if need be)::
+
+    python bench/node_overhead.py --before-tree /tmp/before --before-label REV --out bench/NODE_OVERHEAD.md
 """
 
 # rclpy's public API is only partly annotated.
@@ -88,11 +94,12 @@ class ProfileProbe(Probe):
             self.windows.extend({kv.key: kv.value for kv in s.values} for s in msg.status if s.name.startswith(NS))
 
 
-def measure(tier: str, seconds: float, rate: int) -> dict[str, Any]:
+def measure(tier: str, seconds: float, rate: int, env: dict[str, str] | None = None) -> dict[str, Any]:
+    load = os.getloadavg()[0]
     probe = ProfileProbe()
     params: dict[str, object] = {"rate": rate, "wrench_rate": rate, "cloud_rate": 100, "start_wait": 10.0,
                                  "model.tier": tier}
-    proc = start_node(params, dict(os.environ))
+    proc = start_node(params, env or dict(os.environ))
     try:
         while not probe.arrivals:
             rclpy.spin_once(probe, timeout_sec=0.01)
@@ -144,7 +151,7 @@ def measure(tier: str, seconds: float, rate: int) -> dict[str, Any]:
         "tier": tier, "rate": rate, "windows": len(windows), "steps": sum(steps), "phases": phases,
         "n_contact": last.get("n_contact", "?"), "overruns": last.get("overruns", "?"),
         "node_steps": last.get("steps", "?"), "clouds": probe.clouds, "thread_cpu_us": cpu_us,
-        "process_cpu_us": process_us,
+        "process_cpu_us": process_us, "load": load,
     }
 
 
@@ -158,6 +165,46 @@ def mark_cost_ns() -> tuple[float, float]:
     empty = min(timeit.repeat("pass", number=n, repeat=5)) / n * 1e9
     end = min(timeit.repeat("profile.end_step(pipe)", globals=locals(), number=n, repeat=5)) / n * 1e9
     return one - empty, end - empty
+
+
+def floors() -> list[tuple[str, float]]:
+    """Hot costs [us] of the calls a step is made of, in this process (timeit, the minimum of 7 repeats)."""
+    import numpy as np
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.qos import QoSProfile, qos_profile_sensor_data
+
+    from fingertip_sim.ros.wire import WrenchStampedWire
+    from fingertip_sim.sim.loadcell import Loadcell
+    from fingertip_sim.sim.stage import Stage, StageConfig
+
+    node = rclpy.create_node("fingertip_bench_floor")
+    try:
+        pub = node.create_publisher(WrenchStamped, "~/wrench", qos_profile_sensor_data)
+        sub = node.create_subscription(Float64, "~/idle", lambda _m: None, QoSProfile(depth=10))
+        msg, wire = WrenchStamped(), WrenchStampedWire("fingertip_loadcell")
+        data = wire.pack(1, 2, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
+        handle = sub.handle
+        cell, force, moment = Loadcell(), np.array([-0.8, 0.1, 1.0]), np.array([0.001, -0.002, 0.0])
+        stage = Stage(StageConfig(), max_depth=2e-3, max_orientation=1.0)
+
+        def take() -> None:
+            with handle:
+                handle.take_message(Float64, False)
+
+        calls: list[tuple[str, Any]] = [
+            ("`Publisher.publish(WrenchStamped)`, no subscriber", lambda: pub.publish(msg)),
+            ("`Publisher.publish(bytes)` of the same, no subscriber", lambda: pub.publish(data)),
+            ("`WrenchStampedWire.pack` (the bytes)", lambda: wire.pack(1, 2, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)),
+            ("`Publisher.get_subscription_count`", pub.get_subscription_count),
+            ("a take from an empty command topic (`with handle: take_message`)", take),
+            ("`Loadcell.sample`", lambda: cell.sample(force, moment, 1e-3)),
+            ("`Stage.step` (sim/stage.py)", lambda: stage.step(1e-3, 0.0)),
+            ("`time.perf_counter_ns()` (a profile mark's clock)", time.perf_counter_ns),
+        ]
+        n = 5000
+        return [(label, min(timeit.repeat(fn, number=n, repeat=7)) / n * 1e6) for label, fn in calls]
+    finally:
+        node.destroy_node()
 
 
 def git_commit() -> str:
@@ -205,6 +252,9 @@ def report(runs: list[dict[str, Any]], before: list[dict[str, Any]] | None, meta
         "",
         "| run | " + " | ".join(f"`{r['tier']}`" for r in runs) + " |",
         "|---|" + "---|" * len(runs),
+        "| load average (1 min) at the run's start | " + " | ".join(
+            f"{r.get('load', 0):.1f}" + (f" (before {old[r['tier']]['load']:.1f})"
+                                        if r["tier"] in old and "load" in old[r["tier"]] else "") for r in runs) + " |",
         "| steps measured (windows) | " + " | ".join(f"{r['steps']} ({r['windows']})" for r in runs) + " |",
         "| node overruns / steps at the end | " + " | ".join(f"{r['overruns']} / {r['node_steps']}" for r in runs)
         + " |",
@@ -226,10 +276,30 @@ def report(runs: list[dict[str, Any]], before: list[dict[str, Any]] | None, meta
         "us of every step's figures above are the measurement.",
         "",
     ]
+    lines += [
+        "## Hot floors: the calls a step is made of, in the benchmark's process",
+        "",
+        "timeit, minimum of 7 repeats (hot caches, nothing else between calls); in the node each runs once per "
+        "millisecond among other processes, with cold caches, and costs 2-3x these. What the node cannot go below "
+        "in Python: a publish is the middleware's send (with a subscriber in another process Fast DDS's "
+        "shared-memory transport, whose port locks make `publish` the phase most sensitive to the machine's load) "
+        "plus rclpy's conversion of a message object, which the node avoids by publishing bytes; a take is one "
+        "`take_message` per command topic with a publisher; the stage step is sim/stage.py's Python.",
+        "",
+        "| call | hot cost |",
+        "|---|---|",
+        *[f"| {label} | {us:.2f} us |" for label, us in meta["floors"]],
+        "",
+    ]
     if before:
         b = before[0].get("meta", {})
-        lines += [f"Before: commit {b.get('commit', '?')}, measured {b.get('when', '?')}, load average "
-                  f"{b.get('load_start', '?')} at the start and {b.get('load_end', '?')} at the end.", ""]
+        if b.get("interleaved"):
+            lines += [f"Before: commit {b.get('commit', '?')} (its package exported beside, `--before-tree`), measured "
+                      "in this same run, each tier's before right before its after: same scene, same machine state.",
+                      ""]
+        else:
+            lines += [f"Before: commit {b.get('commit', '?')}, measured {b.get('when', '?')}, load average "
+                      f"{b.get('load_start', '?')} at the start and {b.get('load_end', '?')} at the end.", ""]
     return "\n".join(lines)
 
 
@@ -241,6 +311,9 @@ def main() -> int:
     parser.add_argument("--out", default=None, help="write the Markdown report here")
     parser.add_argument("--json", default=None, help="write the figures here (for a later --before)")
     parser.add_argument("--before", default=None, help="an earlier --json: its figures beside this run's")
+    parser.add_argument("--before-tree", default=None,
+                        help="a directory with an older fingertip_sim package: measured before each tier's run")
+    parser.add_argument("--before-label", default="?", help="what --before-tree holds (a commit)")
     parser.add_argument("--domain", type=int, default=64, help="ROS_DOMAIN_ID")
     args = parser.parse_args()
     os.environ["ROS_DOMAIN_ID"] = str(args.domain)
@@ -252,9 +325,21 @@ def main() -> int:
         "load_start": f"{os.getloadavg()[0]:.1f}", "seconds": args.seconds, "mark_ns": mark_ns,
         "end_step_ns": end_step_ns,
     }
+    old_env = None
+    if args.before_tree:
+        tree = str(Path(args.before_tree).resolve())
+        old_env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (tree, os.environ.get("PYTHONPATH")) if p),
+                       NUMBA_CACHE_DIR=os.path.join(tree, ".numba"))
+        subprocess.run([sys.executable, "-m", "fingertip_sim.model.warmup"], env=old_env, check=True)
+        before = []
     rclpy.init()
+    meta["floors"] = floors()
     runs = []
     for tier in args.tiers:
+        if old_env is not None and before is not None:
+            b = measure(tier, args.seconds, args.rate, old_env)
+            print(json.dumps(b), flush=True)
+            before.append({**b, "meta": {"commit": args.before_label, "interleaved": True}})
         r = measure(tier, args.seconds, args.rate)
         print(json.dumps(r), flush=True)
         runs.append(r)

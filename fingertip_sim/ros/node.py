@@ -202,8 +202,8 @@ class FingertipNode(Node):
         )
         self._clock_msg = Clock()
         self._clock_ns = -1  # the simulated time last published on /clock
-        # which outputs have a subscriber (off 1:1; at 1:1 always all, and the per-step topics ask each step) and
-        # which command topics a publisher (see _check_graph)
+        # which outputs have a subscriber (off 1:1; always all at 1:1) and which command topics a publisher (see
+        # _check_graph)
         self._listened = {"wrench": True, "ratio": True, "phase": True, "clock": True, "tf": True}
         self._next_graph_ns = 0
         srv_group = MutuallyExclusiveCallbackGroup()
@@ -550,7 +550,7 @@ class FingertipNode(Node):
         diag_on_wall = pacer.real_time
         # off 1:1 on the multiples of the diagnostics period, so they fall on output steps (and /clock ticks)
         next_diag = pacer.started_ns if diag_on_wall else round(1e9 / cfg.diagnostics_rate)
-        check_outputs = not pacer.real_time  # at 1:1 outputs are published to whoever subscribes (_publish_signals)
+        check_outputs = not pacer.real_time  # at 1:1 every output is published (a subscriber may come any step)
         profile = self._profile
         marks, pipe_marks, clock_ns = profile.marks, pipe.marks, time.perf_counter_ns
         while not self._stop.is_set():
@@ -690,18 +690,9 @@ class FingertipNode(Node):
         rec = self._recorder
         listened = self._listened
         marks = self._profile.marks
-        wrench_pub, ratio_pub, phase_pub = self._wrench_pub, self._ratio_pub, self._phase_pub
-        if self._pacer.real_time:
-            # asked every step: a publish that reaches no one still costs the middleware ~5 us, the count ~0.4 us,
-            # and none of these volatile topics keeps a sample for a later subscriber (bench/NODE_OVERHEAD.md)
-            to_wrench, to_ratio, to_phase = (wrench_pub.get_subscription_count() > 0,
-                                             ratio_pub.get_subscription_count() > 0,
-                                             phase_pub.get_subscription_count() > 0)
-        else:
-            to_wrench, to_ratio, to_phase = listened["wrench"], listened["ratio"], listened["phase"]
-        if rec is None and not (to_wrench or to_ratio or to_phase):
+        if rec is None and not (listened["wrench"] or listened["ratio"] or listened["phase"]):
             marks[8] = time.perf_counter_ns()
-            return  # nobody listening and nothing recording: nothing to build
+            return  # off real time with nobody listening and nothing recording: nothing to build
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         wire = self._wrench_wire
         if wire.frame_id != frame_id:  # frame_id is a parameter: changed at run time
@@ -713,14 +704,14 @@ class FingertipNode(Node):
             wrench_msg = _wrench_message(frame_id, sec, nanosec, values) if wrench is not None else None
             ratio_msg, phase_msg = Float32(data=ratio_value), UInt8(data=phase_value)
         marks[8] = time.perf_counter_ns()
-        if wrench is not None and to_wrench:
-            wrench_pub.publish(wrench)
+        if wrench is not None and listened["wrench"]:
+            self._wrench_pub.publish(wrench)
         if rec is not None and wrench_msg is not None:
             self._record_to(rec, "~/wrench", wrench_msg, sim_ns)
-        if to_ratio:
-            ratio_pub.publish(ratio)
-        if to_phase:
-            phase_pub.publish(phase)
+        if listened["ratio"]:
+            self._ratio_pub.publish(ratio)
+        if listened["phase"]:
+            self._phase_pub.publish(phase)
         if rec is not None:
             self._record_to(rec, "~/contact/stick_ratio", ratio_msg, sim_ns)
             self._record_to(rec, "~/contact/phase", phase_msg, sim_ns)
