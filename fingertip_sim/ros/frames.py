@@ -4,7 +4,8 @@
 
 The geometry is ``fingertip_sim.sim.frames`` (no ROS); this module turns it into ``tf2_msgs/msg/TFMessage``
 on the physics thread. ``/tf`` goes out on wrench steps, at most every ``1 / tf_rate`` of simulated time,
-stamped with that step's wrench stamp; ``/tf_static`` (transient local, so late subscribers get it) is
+stamped with that step's wrench stamp, while it has a subscriber or a recording runs (as serialised bytes
+unless recording, ``fingertip_sim.ros.wire``); ``/tf_static`` (transient local, so late subscribers get it) is
 published at the first step and again when a frame id changes. Both are written to a running recording;
 each new recording gets the static transform at its first ``/tf`` step, so every bag holds it.
 
