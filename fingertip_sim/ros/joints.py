@@ -44,11 +44,13 @@ class JointStatePublisher:
         self._topic = node.resolve_topic_name(TOPIC)
         self._next_ns = 0
 
-    def on_wrench_step(self, sim_ns: int, stamp_ns: int, rate: int, stage: StageState, contact: ContactState,
-                       recorder: Any) -> None:
-        """Publish (and record) the joint states if they are due at this wrench step."""
-        if sim_ns < self._next_ns:
-            return
+    def due(self, sim_ns: int) -> bool:
+        """Whether joint states are due at this wrench step (``publish`` then sends them)."""
+        return sim_ns >= self._next_ns
+
+    def publish(self, sim_ns: int, stamp_ns: int, rate: int, stage: StageState, contact: ContactState,
+                recorder: Any) -> None:
+        """Publish (and record) the joint states of this due step and schedule the next."""
         period = round(1e9 / rate)
         self._next_ns += period
         if self._next_ns <= sim_ns:  # a rate change or a long gap: the next one a period from now, no burst

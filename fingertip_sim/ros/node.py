@@ -17,9 +17,9 @@ drop messages, since no wall-clock deadline is at stake. A MultiThreadedExecutor
 services and parameters; they hand work to the physics thread through a deque (atomic append/popleft,
 no lock held by the loop), so the loop applies every change between steps. The command topics are not
 served by the executor: the physics thread takes what has arrived on them at the start of every step
-(``fingertip_sim.sim.command_intake``: every command counted and validated, the newest valid set-point of
-each topic applied at that step boundary), so a controller at the physics rate is never queued behind
-the executor.
+from the topics that have a publisher (looked up every 10 ms at 1:1; ``fingertip_sim.sim.command_intake``:
+every command counted and validated, the newest valid set-point of each topic applied at that step
+boundary), so a controller at the physics rate is never queued behind the executor.
 
 The step itself (stage -> model -> loadcell, output decimation, reset, tare) is
 ``fingertip_sim.sim.pipeline.Pipeline``, the same code ``fingertip-sim resimulate`` runs on a recorded
@@ -83,6 +83,8 @@ from fingertip_sim.ros.frames import FramePublisher, stamp_of
 from fingertip_sim.ros.gc_monitor import GcPauses
 from fingertip_sim.ros.joints import JointStatePublisher
 from fingertip_sim.ros.parameters import NodeConfig, apply_changes, declare_all
+from fingertip_sim.ros.step_profile import StepProfile
+from fingertip_sim.ros.wire import PointCloud2Wire, WrenchStampedWire, float32_wire, uint8_wire
 from fingertip_sim.sim.command_intake import TOPIC_KINDS, CommandIntake
 from fingertip_sim.sim.pacing import Pacer
 from fingertip_sim.sim.pipeline import (
@@ -106,6 +108,9 @@ RECORD_BACKLOG_LIMIT = 5000
 # off real time, who listens (and who commands) is looked up this often (wall time) instead of publishing to nobody
 # and taking from no one every step: that costs ~40 us a step, more than a bundle step (bench/SIM_TIME.md)
 GRAPH_CHECK_INTERVAL_NS = 50_000_000
+# at 1:1, which command topics have a publisher is looked up this often: a take from each of the six topics every
+# step costs ~10 us, more than the lumped model; a new publisher's first commands wait at most this long
+COMMAND_CHECK_INTERVAL_NS = 10_000_000
 _PR_SET_TIMERSLACK = 29
 COMMAND_LOG_TOPIC = "~/command_log"  # recorded only: every stage command with arrival and effect times
 # most commands taken per topic and step: a flood beyond it waits for the next step instead of stalling this one
@@ -187,10 +192,11 @@ class FingertipNode(Node):
         self._busy_ns = 0  # compute time per diagnostics window (sum and max over its steps)
         self._busy_max_ns = 0
         self._gc = GcPauses()  # timed from the physics thread's start (``start``) to its end (``stop``)
+        self._profile = StepProfile()  # each step's time by phase (fingertip_sim/ros/step_profile.py)
         self._start_collect_ms = 0.0
 
         reliable = QoSProfile(depth=10)
-        self._wrench_msg, self._ratio_msg, self._phase_msg = WrenchStamped(), Float32(), UInt8()  # reused (below)
+        self._wrench_wire = WrenchStampedWire(cfg.frame_id)  # ~/wrench serialised here (_publish_signals)
         self._wrench_pub = self.create_publisher(WrenchStamped, "~/wrench", qos_profile_sensor_data)
         self._cloud_pub = self.create_publisher(PointCloud2, "~/contact/nodes", reliable)
         self._ratio_pub = self.create_publisher(Float32, "~/contact/stick_ratio", reliable)
@@ -205,7 +211,8 @@ class FingertipNode(Node):
         )
         self._clock_msg = Clock()
         self._clock_ns = -1  # the simulated time last published on /clock
-        # which outputs have a subscriber and which command topics a publisher; always all at 1:1 (see _check_graph)
+        # which outputs have a subscriber (off 1:1; always all at 1:1) and which command topics a publisher (see
+        # _check_graph)
         self._listened = {"wrench": True, "ratio": True, "phase": True, "clock": True, "tf": True, "joints": True}
         self._next_graph_ns = 0
         srv_group = MutuallyExclusiveCallbackGroup()
@@ -223,6 +230,7 @@ class FingertipNode(Node):
         self.create_service(SetBool, "~/record", self._on_record, callback_group=srv_group)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._cloud_fields = _cloud_fields()
+        self._cloud_wire = PointCloud2Wire(cfg.plate_frame_id, CLOUD_FIELDS)  # ~/contact/nodes unless recording
         self.get_logger().info(
             f"fingertip_node: {self._configs['model.'].shape}, tier {self._configs['model.'].tier}, "
             f"{cfg.rate} Hz physics, wrench at {cfg.wrench_rate} Hz, "
@@ -560,10 +568,13 @@ class FingertipNode(Node):
         diag_on_wall = pacer.real_time
         # off 1:1 on the multiples of the diagnostics period, so they fall on output steps (and /clock ticks)
         next_diag = pacer.started_ns if diag_on_wall else round(1e9 / cfg.diagnostics_rate)
-        check_graph = not pacer.real_time
+        check_outputs = not pacer.real_time  # at 1:1 every output is published (a subscriber may come any step)
+        profile = self._profile
+        marks, pipe_marks, clock_ns = profile.marks, pipe.marks, time.perf_counter_ns
         while not self._stop.is_set():
-            if check_graph:
-                self._check_graph(time.monotonic_ns())
+            marks[0] = clock_ns()
+            if (now := time.monotonic_ns()) >= self._next_graph_ns:
+                self._check_graph(now, outputs=check_outputs)
             sim_ns = pipe.sim_ns
             # topic commands before queued requests: a command that arrived before a reset must not outlive it
             self._take_commands()
@@ -584,8 +595,9 @@ class FingertipNode(Node):
                     except CommandError as e:
                         self.get_logger().error(f"scene command refused: {e}")
 
-            t_start = time.monotonic_ns()
+            marks[1] = clock_ns()
             state = pipe.step()
+            marks[5] = clock_ns()
             sim_ns = pipe.sim_ns
             self._steps, self._sim_ns = pipe.k, sim_ns
             stamp_ns = self._t0_wall_ns + sim_ns
@@ -601,18 +613,28 @@ class FingertipNode(Node):
             if pipe.notice:  # force control held at the depth limit short of its set-point
                 self.get_logger().warning(pipe.notice, throttle_duration_sec=1.0)
 
+            marks[6] = clock_ns()
             if pipe.signals_due:
                 self._publish_clock(stamp_ns)
-                self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)
-                if self._listened["tf"] or self._listened["joints"] or self._recorder is not None:
+                marks[7] = clock_ns()
+                self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)  # marks 8 (filled)
+                marks[9] = clock_ns()
+                rec = self._recorder
+                tf_due = (self._listened["tf"] or rec is not None) and self._frames.due(sim_ns)
+                joints_due = (self._listened["joints"] or rec is not None) and self._joints.due(sim_ns)
+                if tf_due or joints_due:  # the stage's state only when one of them is due
                     stage_state = pipe.stage.state
-                    if self._listened["tf"] or self._recorder is not None:
-                        self._frames.on_wrench_step(sim_ns, stamp_ns, stage_state, pipe.configs, self._recorder)
-                    self._joints.on_wrench_step(sim_ns, stamp_ns, cfg.joint_state_rate, stage_state, state,
-                                                self._recorder)
+                    if tf_due:
+                        self._frames.on_wrench_step(sim_ns, stamp_ns, stage_state, pipe.configs, rec)
+                    if joints_due:
+                        self._joints.publish(sim_ns, stamp_ns, cfg.joint_state_rate, stage_state, state, rec)
+                marks[10] = clock_ns()
+            else:
+                marks[7] = marks[8] = marks[9] = marks[10] = marks[6]
             if pipe.cloud_due and (self._recorder is not None or self._cloud_pub.get_subscription_count() > 0):
                 self._publish_clock(stamp_ns)
                 self._publish_cloud(state, stamp_ns, sim_ns, cfg.plate_frame_id)
+            marks[11] = clock_ns()
 
             now = time.monotonic_ns()
             if (now if diag_on_wall else sim_ns) >= next_diag:
@@ -620,6 +642,7 @@ class FingertipNode(Node):
                 diag_window = self._publish_diagnostics(diag_window)
                 next_diag = now + round(1e9 / cfg.diagnostics_rate) if diag_on_wall else (
                     next_diag + round(1e9 / cfg.diagnostics_rate))
+            marks[12] = clock_ns()
             if duration_ns > 0 and sim_ns >= duration_ns:
                 if diag_window[1] != sim_ns:  # the last status, unless the periodic one was just published
                     self._publish_diagnostics(diag_window)
@@ -630,30 +653,33 @@ class FingertipNode(Node):
                 self._finish(EXIT_UNHEALTHY if self._health_faults else EXIT_OK)
                 return
 
-            now = time.monotonic_ns()
-            busy = now - t_start
+            marks[13] = now = clock_ns()
+            busy = now - marks[1]  # from the pipeline's step on, as before the profile (perf = monotonic on Linux)
             self._busy_ns += busy
             self._busy_max_ns = max(self._busy_max_ns, busy)
+            profile.end_step(pipe_marks)
             if not pacer.real_time and self._recorder is not None and self._wait_for_recorder(self._recorder):
                 pacer.resume()
             pacer.wait()
 
-    def _check_graph(self, now_ns: int) -> None:
-        """Off real time: every GRAPH_CHECK_INTERVAL_NS, which outputs are subscribed and which commands published.
+    def _check_graph(self, now_ns: int, outputs: bool = True) -> None:
+        """Which command topics have a publisher and, with ``outputs`` (off real time), which outputs a subscriber:
+        every GRAPH_CHECK_INTERVAL_NS off real time, every COMMAND_CHECK_INTERVAL_NS at 1:1 (commands only).
 
         A subscriber or commander that appears is served from the next check on (discovery itself takes longer);
         a command sent meanwhile waits in the keep-all queue, it is not lost.
         """
         if now_ns < self._next_graph_ns:
             return
-        self._next_graph_ns = now_ns + GRAPH_CHECK_INTERVAL_NS
-        listened = self._listened
-        listened["wrench"] = self._wrench_pub.get_subscription_count() > 0
-        listened["ratio"] = self._ratio_pub.get_subscription_count() > 0
-        listened["phase"] = self._phase_pub.get_subscription_count() > 0
-        listened["clock"] = self._clock_pub is not None and self._clock_pub.get_subscription_count() > 0
-        listened["tf"] = any(p.get_subscription_count() > 0 for p in self._frames.publishers)
-        listened["joints"] = self._joints.publisher.get_subscription_count() > 0
+        self._next_graph_ns = now_ns + (GRAPH_CHECK_INTERVAL_NS if outputs else COMMAND_CHECK_INTERVAL_NS)
+        if outputs:
+            listened = self._listened
+            listened["wrench"] = self._wrench_pub.get_subscription_count() > 0
+            listened["ratio"] = self._ratio_pub.get_subscription_count() > 0
+            listened["phase"] = self._phase_pub.get_subscription_count() > 0
+            listened["clock"] = self._clock_pub is not None and self._clock_pub.get_subscription_count() > 0
+            listened["tf"] = any(p.get_subscription_count() > 0 for p in self._frames.publishers)
+            listened["joints"] = self._joints.publisher.get_subscription_count() > 0
         live = [(kind, sub) for kind, sub in self._cmd_subs if sub.get_publisher_count() > 0]
         # a publisher that sent and left since the last check: its commands are queued still, take them now
         self._take_commands([t for t in self._cmd_live if t not in live])
@@ -682,38 +708,39 @@ class FingertipNode(Node):
     def _publish_signals(self, frame_id: str, state: ContactState, stamp_ns: int, sim_ns: int) -> None:
         reading = self._pipe.reading
         assert reading is not None  # sampled by the pipeline on every output step
-        f, m = reading.force.tolist(), reading.moment.tolist()
-        # While recording, fresh messages: the recorder serialises them later on its own thread. Otherwise one
-        # message per topic serves every step (publish serialises it at once; building a WrenchStamped costs
-        # ~15 us, a step of the default bundle ~20 us). The recorder is read once, so a recording that starts
-        # during this call never gets a message that a later step changes.
+        values = reading.values
+        # Published as serialised bytes (fingertip_sim/ros/wire.py): rclpy's conversion of a message object costs
+        # more than the middleware's send. While recording, message objects for the recorder too (it serialises
+        # them later on its own thread). The recorder is read once, so a recording that starts during this call
+        # gets all of this step's messages or none.
         rec = self._recorder
         listened = self._listened
+        marks = self._profile.marks
         if rec is None and not (listened["wrench"] or listened["ratio"] or listened["phase"]):
+            marks[8] = time.perf_counter_ns()
             return  # off real time with nobody listening and nothing recording: nothing to build
-        if all(map(math.isfinite, f)) and all(map(math.isfinite, m)):
-            wrench = self._wrench_msg if rec is None else WrenchStamped()
-            wrench.header.frame_id = frame_id
-            stamp = wrench.header.stamp
-            stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-            w = wrench.wrench
-            w.force.x, w.force.y, w.force.z = f
-            w.torque.x, w.torque.y, w.torque.z = m
-            if listened["wrench"]:
-                self._wrench_pub.publish(wrench)
-            if rec is not None:
-                self._record_to(rec, "~/wrench", wrench, sim_ns)
-        ratio = self._ratio_msg if rec is None else Float32()
-        phase = self._phase_msg if rec is None else UInt8()
-        ratio.data = float(state.stick_ratio)
-        phase.data = int(state.phase)
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        wire = self._wrench_wire
+        if wire.frame_id != frame_id:  # frame_id is a parameter: changed at run time
+            wire = self._wrench_wire = WrenchStampedWire(frame_id)
+        wrench = wire.pack(sec, nanosec, *values) if all(map(math.isfinite, values)) else None
+        ratio_value, phase_value = float(state.stick_ratio), int(state.phase)
+        ratio, phase = float32_wire(ratio_value), uint8_wire(phase_value)
+        if rec is not None:
+            wrench_msg = _wrench_message(frame_id, sec, nanosec, values) if wrench is not None else None
+            ratio_msg, phase_msg = Float32(data=ratio_value), UInt8(data=phase_value)
+        marks[8] = time.perf_counter_ns()
+        if wrench is not None and listened["wrench"]:
+            self._wrench_pub.publish(wrench)
+        if rec is not None and wrench_msg is not None:
+            self._record_to(rec, "~/wrench", wrench_msg, sim_ns)
         if listened["ratio"]:
             self._ratio_pub.publish(ratio)
         if listened["phase"]:
             self._phase_pub.publish(phase)
         if rec is not None:
-            self._record_to(rec, "~/contact/stick_ratio", ratio, sim_ns)
-            self._record_to(rec, "~/contact/phase", phase, sim_ns)
+            self._record_to(rec, "~/contact/stick_ratio", ratio_msg, sim_ns)
+            self._record_to(rec, "~/contact/phase", phase_msg, sim_ns)
 
     def _publish_cloud(self, state: ContactState, stamp_ns: int, sim_ns: int, frame_id: str) -> None:
         pts = cloud_points(state)
@@ -721,6 +748,12 @@ class FingertipNode(Node):
         if n and not np.isfinite(pts).all():
             self._cloud_faults += 1
             self._unhealthy_reason = f"non-finite contact node data at t = {sim_ns * 1e-9:.6f} s"
+            return
+        if self._recorder is None:  # bytes (fingertip_sim/ros/wire.py): rclpy's conversion of 9 fields costs more
+            wire = self._cloud_wire
+            if wire.frame_id != frame_id:
+                wire = self._cloud_wire = PointCloud2Wire(frame_id, CLOUD_FIELDS)
+            self._cloud_pub.publish(wire.pack(*divmod(stamp_ns, 1_000_000_000), n, pts.tobytes()))
             return
         msg = PointCloud2()
         msg.header.stamp = stamp_of(stamp_ns)
@@ -817,6 +850,12 @@ class FingertipNode(Node):
             "record_durable_sim_s": self._durable_sim_s(rec),
             "record_wait_s": f"{self._record_wait_ns * 1e-9:.3f}",
         }
+        # the window's steps by phase (fingertip_sim/ros/step_profile.py): mean and median of each, in us
+        profiled, phases = self._profile.summary()
+        values["profile_steps"] = str(profiled)
+        for phase_name, (mean_us, median_us) in phases.items():
+            values[f"profile_{phase_name}_mean_us"] = f"{mean_us:.2f}"
+            values[f"profile_{phase_name}_median_us"] = f"{median_us:.2f}"
         status = DiagnosticStatus(
             level=level,
             name=f"{self.get_fully_qualified_name()}: fingertip sensor",
@@ -830,6 +869,15 @@ class FingertipNode(Node):
         self._diag_pub.publish(msg)
         self._record("/diagnostics", msg, self._sim_ns)
         return now, self._sim_ns, self._steps
+
+
+def _wrench_message(frame_id: str, sec: int, nanosec: int, values: tuple[float, ...]) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    w = msg.wrench
+    w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z = values
+    return msg
 
 
 def _never_called(_msg: Float64) -> None:

@@ -28,7 +28,9 @@ from __future__ import annotations
 
 import math
 import weakref
+from array import array
 from collections.abc import Callable, Mapping
+from time import perf_counter_ns
 from typing import Any, Protocol
 
 import numpy as np
@@ -138,6 +140,8 @@ class Pipeline:
         self.health_faults = 0
         self.saturation_count = 0
         self._next_cloud_ns = 0
+        # perf_counter_ns after the stage, the model and its health check: the node's step profile reads them
+        self.marks = array("q", bytes(24))
 
     # ------------------------------------------------------------------ model
     def build_model(self, config: FingertipConfig) -> ContactModel:
@@ -211,6 +215,7 @@ class Pipeline:
     def step(self) -> ContactState:
         """One physics step (module docstring); returns the new state (no contact after a fault)."""
         dt = self.dt
+        marks = self.marks
         was_saturated, was_held = self.stage.force_saturated, self.stage.planar_limit
         force = self.state.force
         stage_in = self.stage.step(dt, float(force[2]), (float(force[0]), float(force[1]), self.state.torque_z))
@@ -218,10 +223,13 @@ class Pipeline:
         if self.stage.planar_limit and self.stage.planar_limit != was_held:  # once per change of what holds it
             self.notice = f"the held plate reached a limit of the planar axes: {self.stage.planar_limit}"
         t_after = (self.sim_ns + self.period_ns) * 1e-9
+        marks[0] = perf_counter_ns()
         try:
             state = self.model.step(stage_in, dt)
+            marks[1] = perf_counter_ns()
             self.fault = "" if finite_summary(state) else f"non-finite model state at t = {t_after:.6f} s"
         except Exception as e:  # a failing model step is a fault of the session, not of the caller
+            marks[1] = perf_counter_ns()
             self.fault = f"model step failed at t = {t_after:.6f} s: {e}"
         self.k += 1
         self.sim_ns = sim_ns = self.k * self.period_ns
@@ -230,6 +238,7 @@ class Pipeline:
             self.model.reset()
             state = no_contact_state()
         self.state = state
+        marks[2] = perf_counter_ns()
         self.signals_due = self.k % self.decimation == 0
         if self.signals_due:
             reading = self.loadcell.sample(state.force, state.moment, dt * self.decimation)
