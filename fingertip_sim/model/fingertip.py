@@ -63,6 +63,14 @@ class Fingertip:
         """Largest admissible |theta| [rad], the finger's roll about its own axis (inf where the shape ignores it)."""
         return self._bundle.shape.max_orientation
 
+    def stuck_stiffness(self) -> tuple[float, float]:
+        """(k_xy [N/m], k_yaw [N m/rad]) of the whole contact stuck: every cantilever's tangential stiffness summed,
+        and weighted by its squared distance from the axis. An upper bound at any depth for the bundle-based tiers
+        (the membrane does not strain under a rigid shift); the held plate's stability check takes it."""
+        b = self._bundle
+        k = b.k_tangential
+        return float(np.sum(k)), float(np.sum(k * (b.x * b.x + b.y * b.y)))
+
     @property
     def yaw_refusal(self) -> str | None:
         """None when the tier models yaw about the plate normal (``StageInput.psi``, ``omega``), else why not."""

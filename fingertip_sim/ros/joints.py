@@ -20,6 +20,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from fingertip_sim.model.state import ContactState
+from fingertip_sim.sim.pipeline import in_loadcell_axes
 from fingertip_sim.sim.stage import StageState
 
 TOPIC = "~/joint_states"
@@ -27,8 +28,13 @@ JOINT_NAMES = ("stage_depth", "stage_x", "stage_y", "stage_yaw", "finger_roll", 
 
 
 def joint_values(stage: StageState, contact: ContactState) -> tuple[list[float], list[float], list[float]]:
-    """(position, velocity, effort) in ``JOINT_NAMES`` order."""
+    """(position, velocity, effort) in ``JOINT_NAMES`` order; the efforts on the stage's x and y axes in the world
+    (rig) frame, the roll's about the loadcell's own y (the model reports them in the moving plate's axes)."""
     f, m = contact.force, contact.moment
+    if stage.plate_yaw != 0.0:
+        f = in_loadcell_axes(f, -stage.plate_yaw)  # plate axes -> world
+    if stage.yaw != stage.plate_yaw:
+        m = in_loadcell_axes(m, stage.yaw - stage.plate_yaw)
     position = [stage.depth, stage.x, stage.y, stage.yaw, stage.theta, stage.plate_x, stage.plate_y, stage.plate_yaw]
     velocity = [stage.vz, stage.vx, stage.vy, stage.yaw_rate, stage.omega, stage.plate_vx, stage.plate_vy,
                 stage.plate_yaw_rate]

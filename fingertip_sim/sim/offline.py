@@ -31,10 +31,10 @@ from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.params import ConfigError, replace_validated
 from fingertip_sim.model.state import ContactState, StageInput
 from fingertip_sim.model.timeseries import TimeSeries, simulate
-from fingertip_sim.sim.plate import check_plate, contact_stiffness
+from fingertip_sim.sim.plate import plate_refusal
 from fingertip_sim.sim.safe_yaml import YamlFileError, load_yaml_file
 from fingertip_sim.sim.scene import Scene, SceneError, ScenePlayer, load_scene, parse_scene
-from fingertip_sim.sim.stage import LOAD_KINDS, Stage, StageConfig
+from fingertip_sim.sim.stage import Stage, StageConfig
 
 FIGURES = ("friction_displacement", "hysteresis", "stick_map", "node_trajectories", "timeline")
 EXPERIMENT_KEYS = {"name", "description", "dt", "model", "snapshot_every", "figures", "runs"}
@@ -94,11 +94,10 @@ def run_scene(
     model = Fingertip(config)
     stage = Stage(stage_config, max_depth=model.max_depth, max_orientation=model.max_orientation,
                   yaw_refusal=model.yaw_refusal)
+    c = stage.config
+    stage.plate_refusal = plate_refusal(c.plate_mass, c.plate_yaw_inertia, model.stuck_stiffness(), dt,
+                                        math.hypot(c.travel_x, c.travel_y))
     scene.check(stage)
-    if any(ev.kind in LOAD_KINDS for ev in scene.events):  # a held plate: is it heavy enough for this dt?
-        c = stage.config
-        check_plate(c.plate_mass, c.plate_yaw_inertia,
-                    contact_stiffness(model, model.max_depth, dt, yaw=model.yaw_refusal is None), dt)
     fed = _Fed(model)
     n_steps = max(1, round(scene.duration / dt))
     return simulate(

@@ -27,7 +27,6 @@ reset returns model, stage and loadcell to their initial state, not the clock).
 from __future__ import annotations
 
 import math
-import weakref
 from array import array
 from collections.abc import Callable, Mapping
 from time import perf_counter_ns
@@ -39,8 +38,8 @@ from fingertip_sim.model.config import FingertipConfig
 from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState, StageInput, no_contact_state
 from fingertip_sim.sim.loadcell import Loadcell, Reading
-from fingertip_sim.sim.plate import check_plate, contact_stiffness
-from fingertip_sim.sim.stage import Stage, StageConfig
+from fingertip_sim.sim.plate import plate_refusal
+from fingertip_sim.sim.stage import PlanarMode, Stage, StageConfig
 
 CLOUD_FIELDS = ("x", "y", "z", "fn", "ft_x", "ft_y", "u_x", "u_y", "stick")
 
@@ -63,8 +62,6 @@ class ContactModel(Protocol):
     @property
     def max_orientation(self) -> float: ...
 
-    @property
-    def yaw_refusal(self) -> str | None: ...
 
 
 ModelFactory = Callable[[FingertipConfig], ContactModel]
@@ -113,8 +110,6 @@ class Pipeline:
 
     def __init__(self, configs: Mapping[str, Any], model_factory: ModelFactory | None = None) -> None:
         self.factory = model_factory or default_model_factory
-        # (k_xy, k_yaw) of each model built (build_model may run on another thread than the one applying it)
-        self._stiffness: weakref.WeakKeyDictionary[Any, tuple[float, float]] = weakref.WeakKeyDictionary()
         node = configs[""]
         self.period_ns = period_ns(int(node.rate))
         self.dt = self.period_ns * 1e-9
@@ -124,9 +119,10 @@ class Pipeline:
         self.model = self.build_model(configs["model."])
         self.stage = Stage(
             configs["stage."], max_depth=float(self.model.max_depth), max_orientation=float(self.model.max_orientation),
-            yaw_refusal=self.model.yaw_refusal,
+            yaw_refusal=_yaw_refusal(self.model),
         )
-        self._check_plate(configs["stage."], self.model)
+        self.stage.plate_refusal = self._plate_refusal(configs["stage."], self.model)
+        self._config_notice = ""  # said at the next step: what a configuration change did to the motion
         self.loadcell = Loadcell(configs["loadcell."])
         self.cloud_period_ns = period_ns(int(node.cloud_rate))
         self.k = 0
@@ -157,14 +153,16 @@ class Pipeline:
                 f"rate = {self.rate} Hz gives dt = {self.dt:g} s, above the stable limit "
                 f"{limit:g} s of tier {config.tier!r}: raise rate to >= {math.ceil(1.0 / limit)} Hz or change tier"
             )
-        self._stiffness[model] = contact_stiffness(
-            model, float(model.max_depth), self.dt, yaw=model.yaw_refusal is None
-        )
         return model
 
-    def _check_plate(self, stage: StageConfig, model: ContactModel) -> None:
-        """ConfigError if the held plate is too light for its explicit coupling to ``model`` at this ``dt``."""
-        check_plate(stage.plate_mass, stage.plate_yaw_inertia, self._stiffness.get(model, (0.0, 0.0)), self.dt)
+    def _plate_refusal(self, stage: StageConfig, model: ContactModel) -> str:
+        """Why load mode is refused for this plate on ``model`` at this ``dt`` ("" if it is not, or the model does
+        not say how stiff it is): the plate's explicit coupling needs a heavy enough plate."""
+        stiffness = getattr(model, "stuck_stiffness", None)
+        if stiffness is None:
+            return ""
+        arm = math.hypot(stage.travel_x, stage.travel_y)  # the farthest the axis gets from the plate's reference
+        return plate_refusal(stage.plate_mass, stage.plate_yaw_inertia, stiffness(), self.dt, arm)
 
     # ------------------------------------------------------------------ changes at a step boundary
     def command(self, kind: str, value: float) -> None:
@@ -190,14 +188,21 @@ class Pipeline:
         """
         if model is None and new["model."] != self.configs["model."]:
             model = self.build_model(new["model."])
-        self._check_plate(new["stage."], model or self.model)
         if model is not None:
             self.model = model
             self.state = no_contact_state()
         self.stage.reconfigure(
             new["stage."], max_depth=float(self.model.max_depth), max_orientation=float(self.model.max_orientation),
-            yaw_refusal=self.model.yaw_refusal,
+            yaw_refusal=_yaw_refusal(self.model),
         )
+        stage = self.stage
+        stage.plate_refusal = refusal = self._plate_refusal(new["stage."], self.model)
+        if refusal and stage.planar_mode == PlanarMode.LOAD:  # the rig clamps the plate rather than let it go unstable
+            stage.command("velocity", 0.0)
+            self._config_notice = f"load mode ended, the plate is clamped where it is: {refusal}"
+        if stage.yaw_zeroed:
+            stage.yaw_zeroed = False
+            self._config_notice = f"yaw set back to 0: {stage.limits('yaw_rate')[2]}"
         self.loadcell.reconfigure(new["loadcell."])
         self.cloud_period_ns = period_ns(int(new[""].cloud_rate))
         self.configs = dict(new)
@@ -216,12 +221,18 @@ class Pipeline:
         """One physics step (module docstring); returns the new state (no contact after a fault)."""
         dt = self.dt
         marks = self.marks
-        was_saturated, was_held = self.stage.force_saturated, self.stage.planar_limit
+        stage = self.stage
+        was_saturated, was_held = stage.force_saturated, stage.planar_limit
         force = self.state.force
-        stage_in = self.stage.step(dt, float(force[2]), (float(force[0]), float(force[1]), self.state.torque_z))
-        self.notice = "" if was_saturated or not self.stage.force_saturated else self._saturation_notice()
-        if self.stage.planar_limit and self.stage.planar_limit != was_held:  # once per change of what holds it
-            self.notice = f"the held plate reached a limit of the planar axes: {self.stage.planar_limit}"
+        if stage.planar_mode == PlanarMode.LOAD:  # the held plate moves with the last step's contact force
+            stage_in = stage.step(dt, float(force[2]), (float(force[0]), float(force[1]), self.state.torque_z))
+        else:
+            stage_in = stage.step(dt, float(force[2]))
+        self.notice = "" if was_saturated or not stage.force_saturated else self._saturation_notice()
+        if stage.planar_limit and stage.planar_limit != was_held:  # once per change of what holds it
+            self.notice = f"the held plate reached a limit of the planar axes: {stage.planar_limit}"
+        if self._config_notice:
+            self.notice, self._config_notice = self._config_notice, ""
         t_after = (self.sim_ns + self.period_ns) * 1e-9
         marks[0] = perf_counter_ns()
         try:
@@ -241,7 +252,10 @@ class Pipeline:
         marks[2] = perf_counter_ns()
         self.signals_due = self.k % self.decimation == 0
         if self.signals_due:
-            reading = self.loadcell.sample(state.force, state.moment, dt * self.decimation)
+            force, moment = state.force, state.moment
+            if stage_in.psi != 0.0:  # the loadcell turns with the stage's yaw: the model's plate axes into its own
+                force, moment = in_loadcell_axes(force, stage_in.psi), in_loadcell_axes(moment, stage_in.psi)
+            reading = self.loadcell.sample(force, moment, dt * self.decimation)
             self.reading = reading
             if reading.any_saturated:
                 self.saturation_count += 1
@@ -256,6 +270,18 @@ class Pipeline:
         _, limit, what = self.stage.limits("depth")
         return (f"normal_force = {st.force_target:g} N not reached: the depth axis holds at its limit {limit:g} m "
                 f"({what}) with {float(self.state.force[2]):g} N")
+
+
+def in_loadcell_axes(v: np.ndarray[Any, np.dtype[np.float64]], psi: float) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """A vector in the (moving) plate's axes in the loadcell's, which are turned by the relative yaw ``psi``."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
+
+
+def _yaw_refusal(model: ContactModel) -> str | None:
+    """Why ``model`` does not model yaw (None if it does); a custom model that does not say is taken as yaw-free."""
+    refusal = getattr(model, "yaw_refusal", "the model does not say that it models yaw")
+    return None if refusal is None else str(refusal)
 
 
 def _warm_up(model: ContactModel, dt: float) -> None:

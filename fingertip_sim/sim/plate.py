@@ -16,17 +16,13 @@ the plate's reference point.
 Integration is semi-implicit Euler on the model's step, with the contact force of the previous step (the
 model has not stepped yet when the plate moves): the damping is implicit, the contact explicit. That is
 stable while the contact's stiffness ``k`` over the plate's mass satisfies ``dt^2 k / m < 4`` (and the same
-for yaw). ``contact_stiffness`` measures the stuck contact's stiffness of a model at its deepest, and the
-pipeline refuses a plate lighter than ``stable_mass`` of it (a quarter of that limit), naming both.
+for yaw, about the plate's reference point). ``plate_refusal`` says why a plate is lighter than
+``stable_mass`` (a quarter of that limit) of the whole contact stuck; the stage then refuses load commands.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Protocol
-
-from fingertip_sim.model.params import ConfigError
-from fingertip_sim.model.state import ContactState, StageInput
 
 Planar = tuple[float, float, float]  # (x [m], y [m], yaw [rad]) or their rates, or (Fx [N], Fy [N], Tz [N m])
 
@@ -90,41 +86,17 @@ def stable_mass(stiffness: float, dt: float) -> float:
     return dt * dt * stiffness / STABLE_STIFFNESS_RATIO
 
 
-class _Steppable(Protocol):
-    def step(self, stage: StageInput, dt: float) -> ContactState: ...
-
-    def reset(self) -> None: ...
-
-
-def contact_stiffness(model: _Steppable, depth: float, dt: float, yaw: bool) -> tuple[float, float]:
-    """(k_xy [N/m], k_yaw [N m/rad]) of ``model``'s stuck contact pressed to ``depth``: the force change of one
-    step over a small shift (and twist, if ``yaw``), the very response the explicit coupling sees; resets it."""
-    shift = 1e-7 * max(depth, 1e-3) / 1e-3  # well inside the stick region at any depth
-    model.reset()
-    for _ in range(2):
-        rest = model.step(StageInput(depth=depth), dt)
-    moved = model.step(StageInput(depth=depth, x=shift, vx=shift / dt), dt)
-    k_xy = abs(float(moved.force[0] - rest.force[0])) / shift
-    k_yaw = 0.0
-    if yaw:
-        model.reset()
-        for _ in range(2):
-            rest = model.step(StageInput(depth=depth), dt)
-        twist = shift / 1e-2
-        turned = model.step(StageInput(depth=depth, psi=twist, omega=twist / dt), dt)
-        k_yaw = abs(turned.torque_z - rest.torque_z) / twist
-    model.reset()
-    return k_xy, k_yaw
-
-
-def check_plate(mass: float, yaw_inertia: float, stiffness: tuple[float, float], dt: float) -> None:
-    """ConfigError if a plate of ``mass`` [kg] and ``yaw_inertia`` [kg m^2] is too light for its explicit coupling
-    at ``dt`` [s] to a contact of ``stiffness`` (k_xy, k_yaw) (``contact_stiffness``); the message names both."""
-    for name, value, k, unit in (("plate_mass", mass, stiffness[0], "kg"),
-                                 ("plate_yaw_inertia", yaw_inertia, stiffness[1], "kg m^2")):
+def plate_refusal(
+    mass: float, yaw_inertia: float, stiffness: tuple[float, float], dt: float, arm: float
+) -> str:
+    """Why a plate of ``mass`` [kg] and ``yaw_inertia`` [kg m^2] is too light for its explicit coupling at ``dt``
+    [s] to a contact of ``stiffness`` (k_xy, k_yaw) (``Fingertip.stuck_stiffness``) whose axis may sit up to ``arm``
+    [m] from the plate's reference point (the yaw stiffness about that point is k_yaw + k_xy arm^2); "" if not."""
+    k_xy, k_yaw = stiffness
+    for name, value, k, unit in (("plate_mass", mass, k_xy, "kg"),
+                                 ("plate_yaw_inertia", yaw_inertia, k_yaw + k_xy * arm * arm, "kg m^2")):
         lightest = stable_mass(k, dt)
         if value < lightest:
-            raise ConfigError(
-                f"stage.{name} = {value:g} {unit} is below {lightest:.3g} {unit}, the lightest object the "
-                f"contact's stiffness {k:.3g} at full depth holds stably at dt = {dt:g} s: raise it or the rate"
-            )
+            return (f"stage.{name} = {value:g} {unit} is below {lightest:.3g} {unit}, the lightest plate the stuck "
+                    f"contact's stiffness {k:.3g} holds stably at dt = {dt:g} s: raise it or the rate")
+    return ""

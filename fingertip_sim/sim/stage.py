@@ -262,6 +262,8 @@ class Stage:
     _yaw_rate_target: float
     _theta_target: float
     _load: tuple[float, float, float]
+    _yaw: float
+    _yaw_rate: float
 
     def __init__(
         self, config: StageConfig | None = None, max_depth: float = math.inf, max_orientation: float = math.inf,
@@ -271,6 +273,8 @@ class Stage:
         self._model_max_depth = max_depth
         self._model_max_orientation = max_orientation
         self._yaw_refusal = yaw_refusal
+        self.plate_refusal = ""  # why load mode is refused (a plate too light for the step), set by the pipeline
+        self.yaw_zeroed = False  # reconfigure turned the yaw back to 0 for a model without it (the pipeline says so)
         c = self._config
         self.plate = Plate(c.plate_mass, c.plate_yaw_inertia, c.plate_damping, c.plate_yaw_damping)
         self.reset()
@@ -310,6 +314,12 @@ class Stage:
             self._model_max_orientation = max_orientation
         if yaw_refusal != "":
             self._yaw_refusal = yaw_refusal
+        if self._yaw_refusal and (self._yaw or self._yaw_rate or self.plate.yaw or self.plate.wz):
+            # a model without yaw cannot take a turned base: back to 0 (a jump, said by the pipeline)
+            self._yaw = self._yaw_rate = self.plate.yaw = self.plate.wz = 0.0
+            self.yaw_zeroed = True
+        self.plate_refusal = ""  # why load mode is refused (a plate too light for the step), set by the pipeline
+        self.yaw_zeroed = False  # reconfigure turned the yaw back to 0 for a model without it (the pipeline says so)
         c = self._config
         self._depth_target = min(max(self._depth_target, c.depth_min), self.depth_limit)
         self._force_target = min(self._force_target, c.max_normal_force)
@@ -392,6 +402,8 @@ class Stage:
             raise CommandError(
                 f"{kind} = {v:g} {unit} is beyond the limit: must be in [{lo:g}, {hi:g}] {unit} ({what})"
             )
+        if self.plate_refusal and kind in LOAD_KINDS:
+            raise CommandError(f"{kind} = {v:g} {unit} refused, no load mode: {self.plate_refusal}")
         return v
 
     def command(self, kind: str, value: float) -> None:

@@ -26,7 +26,7 @@ from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState, FloatArray, StageInput
 from fingertip_sim.model.tiers.seed import UnstableStepError, too_many_substeps
 from fingertip_sim.model.timeseries import TimeSeries, simulate
-from fingertip_sim.sim.plate import contact_stiffness, stable_mass
+from fingertip_sim.sim.plate import stable_mass
 from fingertip_sim.sim.stage import LOAD_KINDS, Stage, StageConfig
 
 # Relative round-off allowance of the energy balance and of the friction limit.
@@ -303,7 +303,8 @@ def _run_load_cell(cell: Cell, tier: str, config: FingertipConfig, model: Finger
     yaw = model.yaw_refusal is None
     base = StageConfig(max_speed_z=1.0, max_accel_z=100.0)
     if cell.plate_mass_factor is not None:
-        k_xy, k_yaw = contact_stiffness(model, model.max_depth, cell.dt, yaw=yaw)
+        k_xy, k_yaw = model.stuck_stiffness()
+        k_yaw += k_xy * math.hypot(base.travel_x, base.travel_y) ** 2  # about the plate's reference point
         base = dataclasses.replace(base, plate_mass=max(stable_mass(k_xy, cell.dt) * cell.plate_mass_factor, 1e-3),
                                    plate_yaw_inertia=max(stable_mass(k_yaw, cell.dt) * cell.plate_mass_factor, 1e-7))
     if cell.plate_damping is not None:

@@ -185,13 +185,104 @@ def test_a_tier_without_yaw_refuses_a_twist_and_a_torque_naming_why() -> None:
         stage.command(kind, 0.0)
 
 
-def test_a_plate_too_light_for_the_step_is_refused_naming_both() -> None:
-    with pytest.raises(ConfigError, match=r"stage.plate_mass = 0.001 kg is below .* kg"):
-        pipeline(dataclasses.replace(StageConfig(), plate_mass=1e-3))
-    with pytest.raises(ConfigError, match=r"stage.plate_yaw_inertia = 1e-07 kg m\^2 is below"):
-        pipeline(dataclasses.replace(StageConfig(), plate_yaw_inertia=1e-7))
+def test_a_plate_too_light_for_the_step_refuses_load_mode_only() -> None:
+    """Velocity mode runs whatever the plate; a load command on a plate too light for the explicit coupling is
+    refused naming the mass and the lightest stable one (the yaw's about the plate's reference point, where the
+    axis may sit up to the slide's travel away)."""
+    light = pipeline(dataclasses.replace(StageConfig(), plate_mass=1e-3))
+    light.command("velocity", 1e-3)  # no load: fine
+    with pytest.raises(CommandError, match=r"load_x = 0.1 N refused, no load mode: stage.plate_mass = 0.001 kg is "
+                                           r"below .* kg"):
+        light.command("load_x", 0.1)
+    k_xy, k_yaw = light.model.stuck_stiffness()  # type: ignore[attr-defined]
+    arm2 = 2 * 0.075**2
+    lightest = 1e-6 * (k_yaw + k_xy * arm2)
+    ok = pipeline(dataclasses.replace(StageConfig(), plate_yaw_inertia=1.01 * lightest))
+    ok.command("load_torque", 1e-4)
+    tilted = pipeline(dataclasses.replace(StageConfig(), plate_yaw_inertia=0.99 * lightest))
+    with pytest.raises(CommandError, match=r"stage\.plate_yaw_inertia"):
+        tilted.command("load_torque", 1e-4)
     with pytest.raises(ConfigError, match="plate_mass"):
         StageConfig(plate_mass=-1.0).validated()
+
+
+def test_making_the_plate_too_light_in_load_mode_clamps_it_and_says_so() -> None:
+    pipe = pipeline()
+    grip(pipe)
+    pipe.command("load_x", 0.2)
+    run(pipe, 0.1)
+    configs = dict(pipe.configs)
+    configs["stage."] = dataclasses.replace(configs["stage."], plate_mass=1e-3)
+    pipe.apply_configs(configs)
+    pipe.step()
+    assert pipe.stage.planar_mode == PlanarMode.VELOCITY and "load mode ended" in pipe.notice
+    assert "plate_mass = 0.001" in pipe.notice
+
+
+def test_the_stuck_stiffness_is_what_the_contact_shows() -> None:
+    """``Fingertip.stuck_stiffness`` against a small shift of the stuck contact at full depth (bundle, surface)."""
+    from fingertip_sim.model.fingertip import Fingertip
+    from fingertip_sim.model.state import StageInput
+
+    for tier in ("bundle", "surface"):
+        model = Fingertip(FingertipConfig(tier=tier, node_spacing=SPACING))
+        d, shift = model.max_depth, 1e-7
+        rest = model.step(StageInput(depth=d), 1e-3)
+        moved = model.step(StageInput(depth=d, x=shift, vx=shift / 1e-3), 1e-3)
+        k_xy, _ = model.stuck_stiffness()
+        assert abs(moved.force[0] - rest.force[0]) / shift == pytest.approx(k_xy, rel=1e-6), tier
+
+
+def test_the_torque_moves_to_the_plates_reference_point() -> None:
+    """The axis 3 mm off the plate's reference point (a slide in x, then load mode): a pure +y load turns the plate
+    clockwise (the contact's force acts 3 mm along +x), the rotating-frame term keeps the relative velocity the
+    time derivative of the relative pose."""
+    pipe = pipeline()
+    grip(pipe)
+    pipe.command("velocity", 5e-3)
+    run(pipe, 0.65)
+    pipe.command("velocity", 0.0)
+    run(pipe, 0.3)
+    assert pipe.stage.state.x > 2e-3
+    pipe.command("load_y", 0.3)
+    out = run(pipe, 0.4)
+    st = out[-1][1]
+    assert st.plate_y > 0.0 and st.plate_yaw < 0.0, (st.plate_y, st.plate_yaw)
+    # finite differences of the model's input (the relative pose) against its reported rates
+    inputs = []
+    for _ in range(3):
+        pipe.step()
+        inputs.append(pipe.stage.input)
+    a, b, c = inputs
+    dt = pipe.dt
+    for pos, vel in (("x", "vx"), ("y", "vy"), ("psi", "omega")):
+        fd = (getattr(c, pos) - getattr(a, pos)) / (2 * dt)
+        assert getattr(b, vel) == pytest.approx(fd, rel=0.05, abs=1e-9), pos
+
+
+def test_velocity_mode_leaves_the_model_as_a_bare_run_would() -> None:
+    """The pipeline adds nothing to the model in velocity mode: press_slide through the pipeline, and the same stage
+    inputs into a fresh model given the same warm-up, give bit-identical wrenches (nothing else steps the model
+    before the clock starts: the surface tier's reset keeps some solver warm-start state, so any extra step would
+    show here)."""
+    from fingertip_sim.model.fingertip import Fingertip
+    from fingertip_sim.sim.pipeline import _warm_up
+    from fingertip_sim.sim.scene import ScenePlayer, load_scene
+
+    for tier in ("bundle", "surface"):
+        pipe = pipeline(tier=tier)
+        player = ScenePlayer(load_scene("press_slide"))
+        inputs, forces = [], []
+        for _ in range(3000):
+            for ev in player.due(pipe.sim_ns * 1e-9):
+                pipe.command(ev.kind, ev.value)
+            state = pipe.step()
+            inputs.append(pipe.stage.input)
+            forces.append((*state.force, *state.moment))
+        bare = Fingertip(FingertipConfig(tier=tier, node_spacing=SPACING))
+        _warm_up(bare, pipe.dt)
+        again = [(*s.force, *s.moment) for s in (bare.step(i, pipe.dt) for i in inputs)]
+        assert again == forces, tier
 
 
 def test_a_twist_is_one_command_all_or_nothing() -> None:
@@ -237,7 +328,7 @@ def test_offline_runs_hold_the_plate_like_the_node() -> None:
     slid = run_scene(config, load_scene("slip_load"), dt=1e-3)
     assert held.force[-1, 0] == pytest.approx(0.5, rel=1e-3) and held.phase[-1] != Phase.GROSS_SLIP
     assert int(Phase.GROSS_SLIP) in set(slid.phase.tolist())
-    with pytest.raises(ConfigError, match="plate_mass"):
+    with pytest.raises(SceneError, match="plate_mass"):
         run_scene(config, load_scene("hold_load"), dt=1e-3, stage_config=StageConfig(plate_mass=1e-3))
 
 
@@ -260,3 +351,24 @@ def test_a_combined_shear_and_twist_below_the_limit_settles() -> None:
     pipe.command("load_x", 1.5)
     out = run(pipe, 0.2)
     assert out[-1][0].phase == Phase.GROSS_SLIP and out[-1][1].plate_vx > 1e3 * abs(st.plate_vx)
+
+
+def test_the_wrench_is_in_the_loadcells_axes_when_the_stage_yaws() -> None:
+    """/tf turns the loadcell with the stage's yaw, so the wrench must be turned too: slid along +x at a yaw of
+    ~0.5 rad, the friction (plate axes: -x) reads as R(-psi) (-x) in the loadcell's axes."""
+    pipe = pipeline()
+    grip(pipe)
+    pipe.command("yaw_rate", 1.0)
+    run(pipe, 0.5)
+    pipe.command("yaw_rate", 0.0)
+    run(pipe, 0.5)
+    pipe.command("velocity", 5e-3)
+    run(pipe, 0.5)
+    psi = pipe.stage.input.psi
+    assert psi > 0.4
+    state, reading = pipe.state, pipe.reading
+    assert reading is not None and state.force[0] < -0.5
+    c, s = math.cos(psi), math.sin(psi)
+    expected = (c * state.force[0] + s * state.force[1], -s * state.force[0] + c * state.force[1])
+    assert tuple(reading.force[:2]) == pytest.approx(expected, abs=0.05)  # the loadcell's resolution and noise
+    assert reading.force[1] > 0.2  # -x friction seen from axes turned counter-clockwise
