@@ -16,7 +16,9 @@ above a margin keeps the load a safe fraction of the friction limit without know
 
 Parameters: ``fingertip`` (the node's namespace and name, default ``/fingertip_node``), ``target_stick_ratio``
 (0..1, default 0.6), ``gain`` [N/s], ``initial_force`` [N], ``max_force`` [N], ``command_period`` [s],
-``enabled`` (false: listen but never command, the open-loop reference). Copy this module for your own law.
+``enabled`` (false: listen but never command, the open-loop reference). A raised grip is re-sent every
+second of simulated time, so a node that was reset or restarted gets it again. Copy this module for your own
+law.
 """
 
 from __future__ import annotations
@@ -41,8 +43,11 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "initial_force": (1.0, "N, the grip set-point at start"),
     "max_force": (10.0, "N, the grip never goes above this"),
     "command_period": (0.01, "s of simulated time between set-points, at most"),
-    "enabled": (True, "false: listen and log, never command (the open-loop reference)"),
+    "enabled": (True, "false: listen, never command (the open-loop reference)"),
 }
+
+
+RESEND_PERIOD = 1.0  # s of simulated time
 
 
 class GraspLaw:
@@ -73,16 +78,29 @@ class GraspController(Node):
     def __init__(self) -> None:
         super().__init__("grasp_controller")
         for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+            # dynamic typing: `-p gain:=50` (an integer) is as good as 50.0; the values are checked below
+            self.declare_parameter(name, default, ParameterDescriptor(description=description, dynamic_typing=True))
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
-        self.law = GraspLaw(float(p["target_stick_ratio"]), float(p["gain"]), float(p["initial_force"]),
-                            float(p["max_force"]))
-        self._enabled = bool(p["enabled"])
-        self._period = float(p["command_period"])
+        numbers = {}
+        for name in ("target_stick_ratio", "gain", "initial_force", "max_force", "command_period"):
+            value = p[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} = {value!r} must be a number")
+            numbers[name] = float(value)
+        if not isinstance(p["enabled"], bool) or not isinstance(p["fingertip"], str):
+            raise ValueError(f"enabled = {p['enabled']!r} must be a bool and fingertip = {p['fingertip']!r} a name")
+        period = numbers["command_period"]
+        if not (math.isfinite(period) and 0.0 < period <= 10.0):
+            raise ValueError(f"command_period = {period!r} s must be in (0, 10]")
+        self.law = GraspLaw(numbers["target_stick_ratio"], numbers["gain"], numbers["initial_force"],
+                            numbers["max_force"])
+        self._enabled = p["enabled"]
+        self._period = period
         base = str(p["fingertip"]).rstrip("/")
         self._ratio = math.nan
         self._next_command = -math.inf
-        self._sent = self.law.force  # the scene or user sets the initial grip; this only raises it
+        self._sent = self._initial = self.law.force  # the scene or user sets the initial grip; this only raises it
+        self._last_sent = -math.inf
         self._pub = self.create_publisher(Float64, f"{base}/cmd/normal_force", QoSProfile(depth=10))
         self.create_subscription(Float32, f"{base}/contact/stick_ratio", self._on_ratio, QoSProfile(depth=10))
         self.create_subscription(WrenchStamped, f"{base}/wrench", self._on_wrench, qos_profile_sensor_data)
@@ -97,9 +115,11 @@ class GraspController(Node):
     def _on_wrench(self, msg: WrenchStamped) -> None:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         force = self.law.update(t, self._ratio)
-        if self._enabled and t >= self._next_command and force != self._sent:
+        # a raised grip is re-sent every RESEND_PERIOD too: a node reset or restart forgets the set-point
+        resend = force > self._initial and t >= self._last_sent + RESEND_PERIOD
+        if self._enabled and t >= self._next_command and (force != self._sent or resend):
             self._next_command = t + self._period
-            self._sent = force
+            self._sent, self._last_sent = force, t
             self._pub.publish(Float64(data=force))
 
 

@@ -95,14 +95,11 @@ class CommandIntake:
         self, topic: str, values: tuple[float, ...], arrival_wall_ns: int, publish_wall_ns: int
     ) -> CommandError | None:
         """Count and validate one message of a several-component ``topic`` (``TOPIC_KINDS``): all or nothing."""
-        kinds = TOPIC_KINDS.get(topic, ())
-        if len(kinds) < 2:
-            return self.offer(topic if not kinds else kinds[0], values[0], arrival_wall_ns, publish_wall_ns)
+        kinds = TOPIC_KINDS[topic]
         self.received += 1
         try:
             parts = tuple((k, self._check(k, v)) for k, v in zip(kinds, values, strict=True))
-        except (CommandError, ValueError) as e:
-            err = e if isinstance(e, CommandError) else CommandError(f"{topic}: {e}")
+        except CommandError as err:
             self.rejected += 1
             self.last_rejection = str(err)
             return err

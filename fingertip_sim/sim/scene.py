@@ -21,9 +21,9 @@ fields are zero, as in their messages::
       - {t: 1.0, twist: {x: 3.0e-3, y: 3.0e-3, yaw: 0.0}}   # m/s, m/s, rad/s: velocity mode
       - {t: 1.0, load: {x: 0.4, y: 0.0, torque: 0.0}}      # N (world frame), N, N m: load mode (a held plate)
 
-An entry with ``ramp: T`` [s] ramps its commands linearly from their previous values (zero at first) to the
-given ones over T seconds, in steps of ``RAMP_STEP``, the last at t + T: a load that rises instead of
-jumping::
+An entry with ``ramp: T`` [s] ramps its commands linearly from the values in force at t (zero at first) to
+the given ones over T seconds, in steps of ``RAMP_STEP``, the last at t + T: a load that rises instead of
+jumping (a later command of the same kind cuts a running ramp short)::
 
       - {t: 1.2, load: {x: 1.5}, ramp: 2.6}             # 0 -> 1.5 N over 2.6 s
 
@@ -117,7 +117,6 @@ def parse_scene(data: Any, name: str = "scene") -> Scene:
         raise SceneError(f"scene {name!r}: timeline must be a list of {{t: ..., <command>: ...}}")
     events: list[SceneEvent] = []
     last_t = 0.0
-    previous: dict[str, float] = {}  # the last value of each kind, where a ramp starts
     for i, entry in enumerate(timeline):
         where = f"scene {name!r}, timeline[{i}]"
         if not isinstance(entry, Mapping) or "t" not in entry:
@@ -143,8 +142,10 @@ def parse_scene(data: Any, name: str = "scene") -> Scene:
                 raise SceneError(f"{where}: unknown command {k!r}, must be one of {', '.join(SCENE_KEYS)}")
             entry_events.append(SceneEvent(t, k, _number(entry[k], f"{where}.{k}", COMMAND_UNITS[k])))
         for ev in entry_events:
-            events.extend(_ramped(ev, previous.get(ev.kind, 0.0), ramp))
-            previous[ev.kind] = ev.value
+            # a later command of a kind cuts its running ramp short and starts from the value in force then
+            events = [e for e in events if e.kind != ev.kind or e.t <= ev.t]
+            start = next((e.value for e in reversed(events) if e.kind == ev.kind), 0.0)
+            events.extend(_ramped(ev, start, ramp))
     events.sort(key=lambda ev: ev.t)  # stable: a ramp's steps fall between later entries, in file order at ties
     return Scene(name=name, description=str(data.get("description", "")), duration=duration, events=tuple(events))
 

@@ -10,10 +10,12 @@ from each node's ``~/contact/phase`` and ``~/joint_states`` (the plate's joints)
 # mypy: disable-error-code="no-untyped-call"
 from __future__ import annotations
 
+import math
 import subprocess
 from pathlib import Path
 from typing import Any
 
+import pytest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8
 
@@ -81,3 +83,24 @@ def test_the_controller_holds_what_slides_without_it(ros: Ros, start_node: Any, 
                 controller.wait()
             phases.close()
             joints.close()
+
+
+def test_the_controller_refuses_bad_parameters_by_name() -> None:
+    """An integer gain is fine; a NaN period or a text gain exits 2 naming the value (no traceback)."""
+    exe = node_executable("grasp_controller")
+    for args, word in ((["-p", "command_period:=.nan"], "command_period = nan"), (["-p", "gain:=abc"], "gain = 'abc'")):
+        done = subprocess.run([exe, "--ros-args", *args], capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2 and word in done.stderr and "Traceback" not in done.stderr, done.stderr
+
+
+def test_the_law_raises_the_grip_only_below_its_target() -> None:
+    from fingertip_sim.ros.grasp_controller import GraspLaw
+
+    law = GraspLaw(0.6, 50.0, 1.0, 3.0)
+    assert law.update(0.0, 0.2) == 1.0  # no time has passed
+    assert law.update(0.1, 0.2) == pytest.approx(1.0 + 50.0 * 0.4 * 0.1)
+    assert law.update(0.2, 0.9) == pytest.approx(3.0)  # above its target: held, never lowered
+    assert law.update(10.0, 0.0) == 3.0  # capped at max_force
+    assert law.update(11.0, math.nan) == 3.0
+    with pytest.raises(ValueError, match="target_stick_ratio = 2"):
+        GraspLaw(2.0, 50.0, 1.0, 3.0)

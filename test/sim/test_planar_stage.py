@@ -372,3 +372,17 @@ def test_the_wrench_is_in_the_loadcells_axes_when_the_stage_yaws() -> None:
     expected = (c * state.force[0] + s * state.force[1], -s * state.force[0] + c * state.force[1])
     assert tuple(reading.force[:2]) == pytest.approx(expected, abs=0.05)  # the loadcell's resolution and noise
     assert reading.force[1] > 0.2  # -x friction seen from axes turned counter-clockwise
+
+
+def test_a_later_command_cuts_a_running_ramp_short() -> None:
+    scene = parse_scene({"duration": 5.0, "timeline": [
+        {"t": 1.0, "load": {"x": 1.5}, "ramp": 3.0},
+        {"t": 2.0, "load": {"x": 0.0}},
+        {"t": 3.0, "load": {"x": 1.0}, "ramp": 1.0},
+    ]})
+    load_x = [(e.t, e.value) for e in scene.events if e.kind == "load_x"]
+    before = [v for t, v in load_x if t <= 2.0]
+    assert before[-1] == 0.0 and max(before) == pytest.approx(0.5)  # the ramp reached 0.5 N by t = 2 s, then 0
+    assert all(t <= 2.0 or t > 3.0 for t, _ in load_x)  # nothing of the first ramp after t = 2 s
+    after = [v for t, v in load_x if t > 3.0]
+    assert after[0] == pytest.approx(1.0 * RAMP_STEP) and after[-1] == 1.0  # from the 0 in force at t = 3 s
