@@ -133,7 +133,7 @@ def _say(text: str) -> None:
 def run_node() -> None:
     """Entry point of ``fingertip_node``: the signals are taken first, then the node's heavy imports run."""
     install()
-    from fingertip_sim.ros.node import main
+    from fingertip_sim.ros.entry import main
 
     code = main()
     set_exit_code(code)

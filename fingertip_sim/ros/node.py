@@ -36,6 +36,10 @@ CI mode: ``scenario`` and ``duration`` parameters; after ``duration`` simulated 
 exits with status 0, 1 if the model became unhealthy, 4 if the recording ``record_on_start`` asked for
 failed; 2 is a bad parameter, scene or command line, 3 a crash of the physics thread. SIGINT/SIGTERM
 shut it down cleanly (status 0).
+
+Where the rest lives: the recording control (``~/record``, the recorder's start, stop and failure) is the
+base ``fingertip_sim.ros.recording_control.RecordingControl``, the ``/diagnostics`` status the base
+``fingertip_sim.ros.diagnostics.DiagnosticsReport``, the process entry (``main``) ``fingertip_sim.ros.entry``.
 """
 
 from __future__ import annotations
@@ -43,46 +47,38 @@ from __future__ import annotations
 import collections
 import contextlib
 import ctypes
-import functools
 import gc
 import math
-import re
 import sys
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, Wrench, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
-from rclpy.utilities import ok as rclpy_ok
-from rclpy.utilities import try_shutdown
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float32, Float64, UInt8
 from std_srvs.srv import SetBool, Trigger
 
-from fingertip_sim import __version__
 from fingertip_sim.model.params import ConfigError
 from fingertip_sim.model.state import ContactState
 from fingertip_sim.model.warmup import kernels_cached
 from fingertip_sim.ros import lifecycle
+from fingertip_sim.ros.diagnostics import DiagnosticsReport
 from fingertip_sim.ros.frames import FramePublisher, stamp_of
 from fingertip_sim.ros.gc_monitor import GcPauses
 from fingertip_sim.ros.joints import JointStatePublisher
 from fingertip_sim.ros.parameters import NodeConfig, apply_changes, declare_all
+from fingertip_sim.ros.recording_control import COMMAND_LOG_TOPIC as COMMAND_LOG_TOPIC  # re-exported
+from fingertip_sim.ros.recording_control import RecordingControl
 from fingertip_sim.ros.step_profile import StepProfile
 from fingertip_sim.ros.wire import PointCloud2Wire, WrenchStampedWire, float32_wire, uint8_wire
 from fingertip_sim.sim.command_intake import TOPIC_KINDS, CommandIntake
@@ -98,13 +94,10 @@ from fingertip_sim.sim.pipeline import (
     default_model_factory,
 )
 from fingertip_sim.sim.pipeline import ContactModel as ContactModel  # re-exported: it used to live here
-from fingertip_sim.sim.safe_yaml import YamlFileError, load_yaml_file
-from fingertip_sim.sim.scene import Scene, SceneError, ScenePlayer, load_scene
+from fingertip_sim.sim.scene import Scene, ScenePlayer, load_scene
 from fingertip_sim.sim.stage import CommandError
 
 EXIT_OK, EXIT_UNHEALTHY, EXIT_CONFIG, EXIT_CRASH, EXIT_RECORDING = 0, 1, 2, 3, 4
-# off real time the loop waits while the recorder holds more than this many messages (its queue holds 20 000)
-RECORD_BACKLOG_LIMIT = 5000
 # off real time, who listens (and who commands) is looked up this often (wall time) instead of publishing to nobody
 # and taking from no one every step: that costs ~40 us a step, more than a bundle step (bench/SIM_TIME.md)
 GRAPH_CHECK_INTERVAL_NS = 50_000_000
@@ -112,7 +105,6 @@ GRAPH_CHECK_INTERVAL_NS = 50_000_000
 # step costs ~10 us, more than the lumped model; a new publisher's first commands wait at most this long
 COMMAND_CHECK_INTERVAL_NS = 10_000_000
 _PR_SET_TIMERSLACK = 29
-COMMAND_LOG_TOPIC = "~/command_log"  # recorded only: every stage command with arrival and effect times
 # most commands taken per topic and step: a flood beyond it waits for the next step instead of stalling this one
 COMMAND_TAKE_LIMIT = 1000
 # the command topics that are not std_msgs/Float64, and how their messages map to TOPIC_KINDS' components
@@ -148,7 +140,7 @@ class PolledCallbackGroup(CallbackGroup):
         pass
 
 
-class FingertipNode(Node):
+class FingertipNode(DiagnosticsReport, RecordingControl):
     """The simulated fingertip sensor; see the module docstring and docs/node.md for the interface."""
 
     def __init__(self, *, model_factory: ModelFactory | None = None, **kwargs: Any) -> None:
@@ -289,16 +281,6 @@ class FingertipNode(Node):
             if rec.error:
                 self._record_error = str(rec.error)
 
-    def failed_ci_recording(self) -> str:
-        """In CI mode, why the recording ``record_on_start`` asked for failed ("" if it did not, or none was asked
-        for, or not in CI mode); a later ~/record call neither causes nor clears it."""
-        cfg = self.node_config
-        if cfg.duration <= 0 or not cfg.record_on_start:
-            return ""
-        if self._startup_recorder is None:
-            return self._record_error or "the recording did not start"
-        return str(self._startup_recorder.error or "")
-
     def _finish(self, code: int) -> None:
         if not self.finished.done():
             self.finished.set_result(code)
@@ -336,18 +318,6 @@ class FingertipNode(Node):
         )
         return resp
 
-    def _on_record(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
-        if req.data:
-            resp.success, resp.message = self._start_recording()
-        else:
-            resp.success, resp.message = self._stop_recording()
-        # one call site per severity: rclpy refuses to change a call site's severity between calls
-        if resp.success:
-            self.get_logger().info(resp.message)
-        else:
-            self.get_logger().error(resp.message)
-        return resp
-
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         try:
             new = apply_changes(self._configs, params)
@@ -371,54 +341,6 @@ class FingertipNode(Node):
         changes = {p.name: p.value for p in params}
         self._queue.append(("configs", new, model, changes))
         return SetParametersResult(successful=True)
-
-    # ------------------------------------------------------------------ recording
-    def _all_parameters(self) -> dict[str, object]:
-        return {name: p.value for name, p in sorted(self._parameters.items())}
-
-    def _start_recording(self) -> tuple[bool, str]:
-        if self._recorder is not None:
-            return True, f"already recording to {self._record_dir}"
-        try:
-            from fingertip_sim.recording.writer import BagRecorder
-        except ImportError as e:
-            return False, f"recording is not available: fingertip_sim.recording.writer cannot be imported ({e})"
-        path = self.node_config.record_path or str(
-            Path.cwd() / "recordings" / time.strftime("fingertip_%Y%m%d_%H%M%S")
-        )
-        try:
-            rec = BagRecorder(path, parameters=self._all_parameters(), model_version=f"fingertip_sim {__version__}")
-            for pub in (self._wrench_pub, self._cloud_pub, self._ratio_pub, self._phase_pub, self._diag_pub,
-                        self._joints.publisher, *self._frames.publishers):
-                rec.add_topic(pub.topic_name, cast(type, pub.msg_type), pub.qos_profile)
-            rec.add_command_log(self.resolve_topic_name(COMMAND_LOG_TOPIC))
-        except Exception as e:
-            message = str(e) if str(e).startswith("cannot record") else f"cannot record to {path}: {e}"
-            self._record_error = message
-            return False, message
-        if not self._thread.is_alive() and not self._stop.is_set():
-            self._recorder = rec  # before start(): the physics thread is not running yet
-            self._announce_recording = True
-        elif self._call_physics("record", rec) is None:
-            rec.close()
-            return False, "physics thread did not respond"
-        self._record_dir = path
-        self._record_error = ""
-        return True, f"recording to {path}"
-
-    def _stop_recording(self) -> tuple[bool, str]:
-        rec = self._recorder
-        if rec is None:
-            if self._record_error:
-                return False, f"not recording: {self._record_error}"
-            return True, "not recording"
-        self._call_physics("record", None)
-        rec.close()
-        err = rec.error
-        if err:
-            self._record_error = str(err)
-            return False, f"recording to {self._record_dir} stopped with an error: {err}"
-        return True, f"recorded to {self._record_dir}"
 
     # ------------------------------------------------------------------ physics thread
     def _take_commands(self, topics: list[tuple[str, Any]] | None = None) -> None:
@@ -488,52 +410,10 @@ class FingertipNode(Node):
                 self._install_recorder(item[1], box)
             done.set()
 
-    def _install_recorder(self, rec: Any, box: list[Any]) -> None:
-        self._recorder = rec
-        self._announce_recording = rec is not None
-        box[0] = True
-
     def _reset_simulation(self) -> None:
         self._pipe.reset()
         if self._player is not None:
             self._player.reset()
-
-    def _log_command(
-        self, kind: str, value: float, arrival_wall_ns: int, sim_ns: int, text: dict[str, Any] | None = None,
-        publish_wall_ns: int | None = None, applied_wall_ns: int | None = None,
-    ) -> None:
-        rec = self._recorder
-        if rec is not None:
-            if text is not None:
-                from fingertip_sim.recording.metadata import parameters_json
-
-                rec.log_command(
-                    kind, value, arrival_wall_ns=arrival_wall_ns, effect_sim_ns=sim_ns, text=parameters_json(text),
-                    log_time_ns=self._t0_wall_ns + sim_ns,
-                )
-            else:
-                # log time = the stamp epoch like every other topic (at any real_time_factor); arrival = publish time
-                rec.log_command(kind, value, arrival_wall_ns=arrival_wall_ns, effect_sim_ns=sim_ns,
-                                publish_wall_ns=publish_wall_ns, applied_wall_ns=applied_wall_ns,
-                                log_time_ns=self._t0_wall_ns + sim_ns)
-
-    def _record(self, topic: str, msg: Any, stamp_ns: int) -> None:
-        rec = self._recorder
-        if rec is not None:
-            self._record_to(rec, topic, msg, stamp_ns)
-
-    def _record_to(self, rec: Any, topic: str, msg: Any, stamp_ns: int) -> None:
-        rec.write(self.resolve_topic_name(topic), msg, self._t0_wall_ns + stamp_ns)
-
-    def _check_recorder(self) -> None:
-        """Once the recorder has failed (disk full, file removed), stop recording and say why, loudly."""
-        rec = self._recorder
-        if rec is None or not rec.error:
-            return
-        self._recorder = None
-        self._record_error = str(rec.error)
-        self.get_logger().error(f"recording stopped: {rec.error}; the simulation goes on")
-        threading.Thread(target=rec.close, name="bag-recorder-close", daemon=True).start()
 
     def _run(self) -> None:
         _tighten_timer_slack()
@@ -694,17 +574,6 @@ class FingertipNode(Node):
             if self._listened["clock"]:
                 cast(Any, self._clock_pub).publish(self._clock_msg)
 
-    def _wait_for_recorder(self, rec: Any) -> bool:
-        """Off real time: let the recorder catch up rather than drop (nothing waits on the wall clock); True if
-        it waited."""
-        if rec.backlog <= RECORD_BACKLOG_LIMIT:
-            return False
-        started = time.monotonic_ns()
-        while rec.backlog > RECORD_BACKLOG_LIMIT // 2 and not rec.error and not self._stop.is_set():
-            time.sleep(0.001)
-        self._record_wait_ns += time.monotonic_ns() - started
-        return True
-
     def _publish_signals(self, frame_id: str, state: ContactState, stamp_ns: int, sim_ns: int) -> None:
         reading = self._pipe.reading
         assert reading is not None  # sampled by the pipeline on every output step
@@ -768,108 +637,6 @@ class FingertipNode(Node):
         self._cloud_pub.publish(msg)
         self._record("~/contact/nodes", msg, sim_ns)
 
-    def _durable_sim_s(self, rec: Any) -> str:
-        flushed = rec.stats.flushed_log_ns if rec is not None else None
-        return "" if flushed is None else f"{(flushed - self._t0_wall_ns) * 1e-9:.6f}"
-
-    def _publish_diagnostics(self, window: tuple[int, int, int]) -> tuple[int, int, int]:
-        now = time.monotonic_ns()
-        wall0, sim0, steps0 = window
-        wall = max(now - wall0, 1)
-        rtf = (self._sim_ns - sim0) / wall
-        steps = max(self._steps - steps0, 1)
-        loop_rate = (self._steps - steps0) * 1e9 / wall
-        busy_mean_us, busy_max_us = self._busy_ns / steps * 1e-3, self._busy_max_ns * 1e-3
-        self._busy_ns = self._busy_max_ns = 0
-        gc_pause_ns, gc_generation = self._gc.take_window()
-        st = self._pipe.stage.state
-        reading = self._pipe.reading
-        sat = reading.saturated_axes() if reading is not None else []
-        mcfg = self._configs["model."]
-        level, message = DiagnosticStatus.OK, "running"
-        pacer = self._pacer
-        overrun_ratio = pacer.overruns / max(self._steps, 1)
-        if sat:
-            level, message = DiagnosticStatus.WARN, "loadcell saturated: " + ", ".join(sat)
-        elif overrun_ratio > 0.01:
-            level, message = DiagnosticStatus.WARN, f"{100 * overrun_ratio:.1f} % of steps overran"
-        if self._record_error:
-            level, message = DiagnosticStatus.ERROR, f"recording error: {self._record_error}"
-        if self._health_faults:
-            level, message = DiagnosticStatus.ERROR, f"model unhealthy: {self._unhealthy_reason}"
-        rec = self._recorder
-        values = {
-            "sim_time_s": f"{self._sim_ns * 1e-9:.6f}",
-            "steps": str(self._steps),
-            "rate_hz": str(self.node_config.rate),
-            "loop_rate_hz": f"{loop_rate:.1f}",
-            "achieved_rtf": f"{rtf:.4f}",
-            "real_time_factor": f"{pacer.factor:g}",
-            # wall time since the loop's first step: with sim_time_s, what a faster-than-real-time run cost
-            "loop_wall_s": f"{pacer.elapsed_ns() * 1e-9:.6f}",
-            "overruns": str(pacer.overruns),
-            "step_time_mean_us": f"{busy_mean_us:.1f}",
-            "step_time_max_us": f"{busy_max_us:.1f}",
-            # Python's garbage collections stop the physics thread too: the longest in this window, and counts
-            "gc_pause_max_ms": f"{gc_pause_ns * 1e-6:.2f}",
-            "gc_pause_max_generation": str(gc_generation),
-            "gc_collections": "/".join(str(c) for c in self._gc.counts),
-            "gc_pause_total_ms": f"{self._gc.total_ns * 1e-6:.1f}",
-            "gc_start_collect_ms": f"{self._start_collect_ms:.1f}",
-            "period_us": f"{self._period_ns * 1e-3:.1f}",
-            "reanchors": str(pacer.reanchors),
-            "gil_yields": str(pacer.yields),
-            "model_healthy": str(self._health_faults == 0).lower(),
-            "health_faults": str(self._health_faults),
-            "tier": mcfg.tier,
-            "shape": mcfg.shape,
-            "n_contact": str(self._pipe.state.n_contact),
-            "phase": self._pipe.state.phase.name,
-            "saturated": ",".join(sat) or "none",
-            "saturated_samples": str(self._pipe.saturation_count),
-            "stage_mode": st.mode.name.lower(),
-            "stage_depth_m": f"{st.depth:.6e}",
-            "stage_depth_target_m": f"{st.depth_target:.6e}",
-            "stage_force_target_n": f"{st.force_target:.4f}",
-            "stage_x_m": f"{st.x:.6e}",
-            "stage_vx_mps": f"{st.vx:.6e}",
-            "stage_velocity_target_mps": f"{st.velocity_target:.6e}",
-            "stage_theta_rad": f"{st.theta:.6f}",
-            "depth_limit_m": f"{self._pipe.stage.depth_limit:.6e}",
-            # every command taken off ~/cmd/*: received = applied + superseded (latest wins) + rejected
-            "commands_received": str(self._intake.received),
-            "commands_applied": str(self._intake.applied),
-            "commands_superseded": str(self._intake.superseded),
-            "rejected_commands": str(self._intake.rejected),
-            "last_rejection": self._intake.last_rejection,
-            "scene": self._scene.name if self._scene else "",
-            "recording": str(rec is not None).lower(),
-            "record_path": self._record_dir if rec is not None else "",
-            "record_error": str(rec.error or "") if rec is not None else self._record_error,
-            # what a crash of node and writer together cannot lose: the simulated time covered by flushed chunks
-            "record_durable_sim_s": self._durable_sim_s(rec),
-            "record_wait_s": f"{self._record_wait_ns * 1e-9:.3f}",
-        }
-        # the window's steps by phase (fingertip_sim/ros/step_profile.py): mean and median of each, in us
-        profiled, phases = self._profile.summary()
-        values["profile_steps"] = str(profiled)
-        for phase_name, (mean_us, median_us) in phases.items():
-            values[f"profile_{phase_name}_mean_us"] = f"{mean_us:.2f}"
-            values[f"profile_{phase_name}_median_us"] = f"{median_us:.2f}"
-        status = DiagnosticStatus(
-            level=level,
-            name=f"{self.get_fully_qualified_name()}: fingertip sensor",
-            message=message,
-            hardware_id=f"fingertip_sim/{mcfg.shape}/{mcfg.tier}",
-            values=[KeyValue(key=k, value=v) for k, v in values.items()],
-        )
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = stamp_of(self._t0_wall_ns + self._sim_ns)
-        self._publish_clock(self._t0_wall_ns + self._sim_ns)
-        self._diag_pub.publish(msg)
-        self._record("/diagnostics", msg, self._sim_ns)
-        return now, self._sim_ns, self._steps
-
 
 def _wrench_message(frame_id: str, sec: int, nanosec: int, values: tuple[float, ...]) -> WrenchStamped:
     msg = WrenchStamped()
@@ -882,88 +649,6 @@ def _wrench_message(frame_id: str, sec: int, nanosec: int, values: tuple[float, 
 
 def _never_called(_msg: Float64) -> None:
     """The command subscriptions' callback: PolledCallbackGroup keeps every executor from calling it."""
-
-
-def _check_params_files(argv: list[str]) -> None:
-    """ConfigError naming a ``--params-file`` that is missing, unreadable, not UTF-8, too large or not YAML.
-
-    rcl would refuse it too, but with a terse reason ("Error parsing a event near line 0").
-    """
-    in_ros_args = False
-    for i, arg in enumerate(argv):
-        if arg in ("--ros-args", "--"):
-            in_ros_args = arg == "--ros-args"
-        elif in_ros_args and arg == "--params-file" and i + 1 < len(argv):
-            path = Path(argv[i + 1])
-            if not path.is_file():
-                raise ConfigError(f"parameter file {str(path)!r} (--params-file) does not exist or is not a file")
-            try:
-                load_yaml_file(path, "parameter file")
-            except YamlFileError as e:
-                raise ConfigError(str(e)) from None
-
-
-def _ros_args_error(e: RuntimeError) -> str:
-    """What rcl refused in the command line, without its source locations."""
-    if type(e).__name__ == "UnknownROSArgsError":  # rclpy._rclpy_pybind11, not exported: its text is the list
-        return f"unknown ROS arguments {e} after --ros-args (e.g. -p NAME:=VALUE, -r FROM:=TO, --params-file FILE)"
-    text = re.sub(r"\s*, at \S+:\d+", "", str(e)).strip()
-    return "bad ROS arguments: " + text.removeprefix("failed to initialize rcl: ")
-
-
-def main(args: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run fingertip_sim fingertip_node``; returns the process exit status.
-
-    The executable enters through ``fingertip_sim.ros.lifecycle.run_node``, which takes SIGINT/SIGTERM before
-    this module's imports; rclpy's own handlers are then left out.
-    """
-    code = EXIT_OK
-    node: FingertipNode | None = None
-    finaliser = None
-    try:
-        _check_params_files(sys.argv if args is None else args)
-        try:
-            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if lifecycle.installed() else None)
-        except RuntimeError as e:  # RCLError, UnknownROSArgsError: a bad command line, not a shutdown
-            print(f"fingertip_node: {_ros_args_error(e)}", file=sys.stderr)
-            return EXIT_CONFIG
-        node = FingertipNode()
-        # on a signal: stop stepping and finalise a recording within the shutdown's budget (lifecycle)
-        finaliser = functools.partial(node.stop, join_timeout=0.1, close_timeout=0.5)
-        lifecycle.add_finaliser(finaliser)
-        executor = MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
-        node.start()
-        executor.spin_until_future_complete(node.finished)
-        if node.finished.done():
-            code = int(node.finished.result() or 0)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = EXIT_OK
-    except (
-        ConfigError, SceneError, CommandError, InvalidParameterTypeException, InvalidParameterValueException
-    ) as e:
-        print(f"fingertip_node: {e}", file=sys.stderr)
-        code = EXIT_CONFIG
-    except RuntimeError:
-        # rclpy's signal handler shuts the context down from another thread: a wait set the executor builds in
-        # that window raises RCLError (a RuntimeError; ros2/rclpy#398, ros2/ros2cli#854) instead of
-        # ExternalShutdownException. With the context gone that is the same SIGINT/SIGTERM shutdown.
-        if rclpy_ok():
-            raise
-        code = EXIT_OK
-    finally:
-        if node is not None:
-            node.stop()
-            if finaliser is not None:
-                lifecycle.remove_finaliser(finaliser)
-            # CI mode: a run whose requested recording failed did not do what it was asked, whatever the model did
-            # a signal's shutdown exits 0 (lifecycle), whatever a hurried close of the bag left behind
-            if code == EXIT_OK and not lifecycle.signalled() and (why := node.failed_ci_recording()):
-                print(f"fingertip_node: the recording failed: {why}", file=sys.stderr)
-                code = EXIT_RECORDING
-            node.destroy_node()
-        try_shutdown()
-    return code
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""``node.main``'s exit status when rclpy's executor fails while the context is being shut down (no ROS traffic:
+"""``entry.main``'s exit status when rclpy's executor fails while the context is being shut down (no ROS traffic:
 the executor, node and rclpy calls are stand-ins)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from fingertip_sim.ros import node
+from fingertip_sim.ros import entry
 
 
 class _Node:
@@ -34,20 +34,20 @@ def _patch(monkeypatch: pytest.MonkeyPatch, context_ok: bool) -> None:
             # what rclpy raises when its signal handler shut the context down while a wait set was being built
             raise RuntimeError("failed to initialize wait set: the given context is not valid")
 
-    monkeypatch.setattr(node, "rclpy", types.SimpleNamespace(init=lambda args=None, signal_handler_options=None: None))
-    monkeypatch.setattr(node, "rclpy_ok", lambda: context_ok)
-    monkeypatch.setattr(node, "MultiThreadedExecutor", _Executor)
-    monkeypatch.setattr(node, "FingertipNode", _Node)
-    monkeypatch.setattr(node, "try_shutdown", lambda: None)
+    monkeypatch.setattr(entry, "rclpy", types.SimpleNamespace(init=lambda args=None, signal_handler_options=None: None))
+    monkeypatch.setattr(entry, "rclpy_ok", lambda: context_ok)
+    monkeypatch.setattr(entry, "MultiThreadedExecutor", _Executor)
+    monkeypatch.setattr(entry, "FingertipNode", _Node)
+    monkeypatch.setattr(entry, "try_shutdown", lambda: None)
 
 
 def test_a_wait_set_error_during_shutdown_is_a_clean_exit(monkeypatch: pytest.MonkeyPatch) -> None:
     """SIGTERM in the window between two executor waits (ros2/rclpy#398): exit 0, as any SIGTERM."""
     _patch(monkeypatch, context_ok=False)
-    assert node.main([]) == node.EXIT_OK
+    assert entry.main([]) == entry.EXIT_OK
 
 
 def test_a_runtime_error_with_the_context_up_is_not_swallowed(monkeypatch: pytest.MonkeyPatch) -> None:
     _patch(monkeypatch, context_ok=True)
     with pytest.raises(RuntimeError, match="wait set"):
-        node.main([])
+        entry.main([])
