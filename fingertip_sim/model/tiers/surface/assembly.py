@@ -29,6 +29,7 @@ from fingertip_sim.model.tiers.surface.layout import (
     WIDTH,
     ContactSystem,
     IntArray,
+    node_rows,
 )
 
 
@@ -164,15 +165,12 @@ def build_system(
     tslot = membrane.tslot
     kb = membrane.kb
     cb = membrane.cb
-    nodes = system.nodes
+    node = node_rows(system.nodes)
     ncol = system.ncol
     ofd = system.off_diagonal
     dg = system.diagonal
     eig = system.eig
     cmap = system.cmap
-    mass = nodes[N_MASS]
-    kt = nodes[N_KT]
-    area = nodes[N_AREA]
     dt2 = dt * dt
     for i in rows:
         m = 0
@@ -185,7 +183,7 @@ def build_system(
                     dg[0, i, q] = dt * cb[j, q] + dt2 * kb[j, q]
                     dg[1, i, q] = kb[j, q]
                     dg[2, i, q] = cb[j, q]
-                shift = mass[i] + dt2 * kt[i]
+                shift = node.mass[i] + dt2 * node.kt[i]
                 dg[0, i, 0] += shift
                 dg[0, i, 3] += shift
             else:
@@ -206,7 +204,7 @@ def build_system(
                 ofd[1, i, k, q] = 0.0
                 ofd[2, i, k, q] = 0.0
     for i in rows:
-        cv = dt * viscous * area[i]
+        cv = dt * viscous * node.area[i]
         ex, ey, d1, d2 = _eigen2(dg[0, i, 0] + cv, dg[0, i, 1], dg[0, i, 3] + cv)
         eig[i, 0] = ex
         eig[i, 1] = ey

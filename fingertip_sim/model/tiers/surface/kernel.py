@@ -19,29 +19,10 @@ from fingertip_sim.model.state import (
     FloatArray,
 )
 from fingertip_sim.model.tiers.surface.layout import (
-    N_AREA,
-    N_GAP,
-    N_KN,
-    N_KT,
-    N_L0,
-    N_MASS,
-    N_X,
-    N_Y,
     O_DISP,
     O_FN,
     O_FRICTION,
     O_POS,
-    S_ANCHOR,
-    S_DROOT,
-    S_E0,
-    S_FRIC,
-    S_OFFV,
-    S_P,
-    S_RHO,
-    S_ROOT,
-    S_RPREV,
-    S_V,
-    S_VOLD,
     T_CONTACT_AREA,
     T_FORCE,
     T_INERTIA,
@@ -50,12 +31,6 @@ from fingertip_sim.model.tiers.surface.layout import (
     T_N_STICK,
     T_SPIN,
     T_STICK_AREA,
-    W_FK,
-    W_FN,
-    W_FS,
-    W_KC,
-    W_LIMIT,
-    W_VISC,
     WIDTH,
     ContactSystem,
     Data,
@@ -65,6 +40,9 @@ from fingertip_sim.model.tiers.surface.layout import (
     Problem,
     RecordArray,
     Settings,
+    node_rows,
+    state_rows,
+    work_rows,
 )
 from fingertip_sim.model.tiers.surface.nonsmooth_gs import COARSE_MIN, GHOST_ENERGY, Options, gauss_seidel
 from fingertip_sim.model.tissue import energy_integral
@@ -121,101 +99,82 @@ def _prepare(
     q = settings.tissue_exponent
     capacity = carry[0].capacity
     normal_energy = carry[0].normal_energy
-    nodes = system.nodes
+    node = node_rows(system.nodes)
+    state = state_rows(data.state)
     fparams = system.friction
-    st = data.state
+    work = work_rows(data.work)
     stuck = data.stuck
-    work = data.work
     ku = data.ku
     b = data.b
-    p = st[S_P]
-    v = st[S_V]
-    v_old = st[S_VOLD]
-    anchor = st[S_ANCHOR]
-    root_prev = st[S_RPREV]
-    root = st[S_ROOT]
-    e0 = st[S_E0]
-    d_root = st[S_DROOT]
-    x = nodes[N_X]
-    y = nodes[N_Y]
-    gap = nodes[N_GAP]
-    area = nodes[N_AREA]
-    kn = nodes[N_KN]
-    kt = nodes[N_KT]
-    mass = nodes[N_MASS]
-    l0 = nodes[N_L0]
-    fn = work[W_FN]
-    fs = work[W_FS]
-    fk = work[W_FK]
     rubber = fparams[P_LAW] == RUBBER
     if not same_load:
         normal_energy = 0.0
         for i in range(n):
-            c = depth - gap[i]
+            c = depth - node.gap[i]
             if q == 0.0:
-                fn[i] = kn[i] * c
-                normal_energy += 0.5 * fn[i] * c  # f_n = k_n c, without the division
+                work.fn[i] = node.kn[i] * c
+                normal_energy += 0.5 * work.fn[i] * c  # f_n = k_n c, without the division
             else:  # the stage keeps depth < the base height, so c < l0 = H - g (check_stage)
-                eps = c / l0[i]
+                eps = c / node.l0[i]
                 secant = (1.0 - eps) ** -q
-                fn[i] = kn[i] * c * secant
-                normal_energy += kn[i] * l0[i] * l0[i] * energy_integral(eps, secant, q)
-        friction_limits(fparams, fn[:n], area[:n], fs[:n], fk[:n])
+                work.fn[i] = node.kn[i] * c * secant
+                normal_energy += node.kn[i] * node.l0[i] * node.l0[i] * energy_integral(eps, secant, q)
+        friction_limits(fparams, work.fn[:n], node.area[:n], work.fs[:n], work.fk[:n])
         gamma = fparams[P_GAMMA]
         viscous = fparams[P_VISCOUS]
         capacity = 0.0
         load = 0.0
         for i in range(n):
-            capacity += fs[i]
-            load += fn[i]
-            work[W_VISC, i] = viscous * area[i]
-            work[W_KC, i] = fs[i] / gamma if rubber else 0.0
+            capacity += work.fs[i]
+            load += work.fn[i]
+            work.visc[i] = viscous * node.area[i]
+            work.k_c[i] = work.fs[i] / gamma if rubber else 0.0
         # the solve's force scale: at least a percent of the normal load, so that a (nearly) frictionless
         # contact, whose capacity vanishes, still has a tolerance the sweeps can reach
         capacity = max(capacity, _MIN_CAPACITY * load)
     for i in range(n):
-        rx = cth * x[i] - sth * y[i] + sx
-        ry = sth * x[i] + cth * y[i] + sy
-        root[i, 0] = rx
-        root[i, 1] = ry
+        rx = cth * node.x[i] - sth * node.y[i] + sx
+        ry = sth * node.x[i] + cth * node.y[i] + sy
+        state.root[i, 0] = rx
+        state.root[i, 1] = ry
         if i >= n_prev:
-            p[i, 0] = rx
-            p[i, 1] = ry
-            anchor[i, 0] = rx
-            anchor[i, 1] = ry
-            root_prev[i, 0] = rx
-            root_prev[i, 1] = ry
-            v[i, 0] = 0.0
-            v[i, 1] = 0.0
+            state.p[i, 0] = rx
+            state.p[i, 1] = ry
+            state.anchor[i, 0] = rx
+            state.anchor[i, 1] = ry
+            state.root_prev[i, 0] = rx
+            state.root_prev[i, 1] = ry
+            state.v[i, 0] = 0.0
+            state.v[i, 1] = 0.0
             stuck[i] = True
-        drx = rx - root_prev[i, 0]
-        dry = ry - root_prev[i, 1]
-        d_root[i, 0] = drx
-        d_root[i, 1] = dry
-        work[W_LIMIT, i] = fs[i] if stuck[i] else fk[i]
+        drx = rx - state.root_prev[i, 0]
+        dry = ry - state.root_prev[i, 1]
+        state.d_root[i, 0] = drx
+        state.d_root[i, 1] = dry
+        work.limit[i] = work.fs[i] if stuck[i] else work.fk[i]
         if rubber:
-            e0[i, 0] = p[i, 0] - anchor[i, 0]
-            e0[i, 1] = p[i, 1] - anchor[i, 1]
+            state.e0[i, 0] = state.p[i, 0] - state.anchor[i, 0]
+            state.e0[i, 1] = state.p[i, 1] - state.anchor[i, 1]
         elif stuck[i]:
-            v[i, 0] = 0.0
-            v[i, 1] = 0.0
-        vx = v[i, 0]
-        vy = v[i, 1]
-        v_old[i, 0] = vx
-        v_old[i, 1] = vy
+            state.v[i, 0] = 0.0
+            state.v[i, 1] = 0.0
+        vx = state.v[i, 0]
+        vy = state.v[i, 1]
+        state.v_old[i, 0] = vx
+        state.v_old[i, 1] = vy
         if vx * drx + vy * dry < 0.0:
             # the warm start of a node sliding against its root's motion (the stage reversed) is rest: it
             # sticks before it slides back (from its old velocity a reversal step of the bench scene took
             # ~100 sweeps)
-            v[i, 0] = 0.0
-            v[i, 1] = 0.0
+            state.v[i, 0] = 0.0
+            state.v[i, 1] = 0.0
         if translated:
-            ax = ku[2 * i] - kt[i] * drx
-            ay = ku[2 * i + 1] - kt[i] * dry
+            ax = ku[2 * i] - node.kt[i] * drx
+            ay = ku[2 * i + 1] - node.kt[i] * dry
             ku[2 * i] = ax
             ku[2 * i + 1] = ay
-            b[2 * i] = mass[i] * vx - dt * ax
-            b[2 * i + 1] = mass[i] * vy - dt * ay
+            b[2 * i] = node.mass[i] * vx - dt * ax
+            b[2 * i + 1] = node.mass[i] * vy - dt * ay
     if not translated:
         _full_rhs(n, dt, damped, system, data)
     return capacity, normal_energy
@@ -225,28 +184,23 @@ def _prepare(
 def _full_rhs(n: int, dt: float, damped: bool, system: ContactSystem, data: Data) -> None:
     """``_prepare``'s K (p^n - r^{n+1}) into ``ku`` and the right-hand side b from the blocks (a new contact set,
     a rotated base, or the periodic refresh of the carried ``ku``)."""
-    nodes = system.nodes
+    node = node_rows(system.nodes)
+    state = state_rows(data.state)
     ncol = system.ncol
     ofd = system.off_diagonal
     dg = system.diagonal
-    st = data.state
     ku = data.ku
     b = data.b
-    p = st[S_P]
-    v_old = st[S_VOLD]
-    root_prev = st[S_RPREV]
-    root = st[S_ROOT]
-    kt = nodes[N_KT]
-    mass = nodes[N_MASS]
     for i in range(n):
-        ax, ay = _row_product(i, ncol, dg[1], ofd[1], p, root, kt[i] * (p[i, 0] - root[i, 0]),
-                              kt[i] * (p[i, 1] - root[i, 1]))  # fmt: skip
+        ax, ay = _row_product(i, ncol, dg[1], ofd[1], state.p, state.root,
+                              node.kt[i] * (state.p[i, 0] - state.root[i, 0]),
+                              node.kt[i] * (state.p[i, 1] - state.root[i, 1]))  # fmt: skip
         ku[2 * i] = ax
         ku[2 * i + 1] = ay
-        bx = mass[i] * v_old[i, 0] - dt * ax
-        by = mass[i] * v_old[i, 1] - dt * ay
+        bx = node.mass[i] * state.v_old[i, 0] - dt * ax
+        by = node.mass[i] * state.v_old[i, 1] - dt * ay
         if damped:  # + dt C (r^{n+1} - r^n) / dt
-            bx, by = _row_product(i, ncol, dg[2], ofd[2], root, root_prev, bx, by)
+            bx, by = _row_product(i, ncol, dg[2], ofd[2], state.root, state.root_prev, bx, by)
         b[2 * i] = bx
         b[2 * i + 1] = by
 
@@ -290,7 +244,7 @@ def _finish(
 
     Energy: normal springs 1/2 f_n^2 / k_n (``normal_energy``, ``_prepare``'s), cantilevers and membrane
     1/2 u^T K u with u = p - r, and the rubber contact springs 1/2 k_c |p - anchor|^2. Updates ``ku`` to
-    K u^{n+1} for the next step: its off-diagonal part K_off v is the solve's A_off v (``S_OFFV`` + ``S_RHO``)
+    K u^{n+1} for the next step: its off-diagonal part K_off v is the solve's A_off v (``offv`` + ``rho``)
     times ``k_scale`` = 1 / (dt beta + dt^2), A_off = dt C_off + dt^2 K_off with C = beta K (the viscous Lame
     constants are the elastic ones times beta); ``k_scale`` = 0 (the solve was capped, or C is not proportional
     to K) takes the product with K.
@@ -299,56 +253,41 @@ def _finish(
     sy = pose.y
     dt = settings.dt
     rubber = settings.rubber
-    nodes = system.nodes
-    ncol = system.ncol
-    ofd = system.off_diagonal
-    dg = system.diagonal
-    st = data.state
+    node = node_rows(system.nodes)
+    state = state_rows(data.state)
+    work = work_rows(data.work)
     stuck = data.stuck
-    work = data.work
     out = data.nodes_out
     totals = data.totals_out
     ku = data.ku
-    p = st[S_P]
-    v = st[S_V]
-    v_old = st[S_VOLD]
-    anchor = st[S_ANCHOR]
-    root_prev = st[S_RPREV]
-    root = st[S_ROOT]
-    friction = st[S_FRIC]
-    area = nodes[N_AREA]
-    mass = nodes[N_MASS]
-    fn = work[W_FN]
-    visc = work[W_VISC]
-    k_c = work[W_KC]
     f_x = f_y = f_z = m_x = m_y = m_z = 0.0
     stick_area = contact_area = 0.0
     n_stick = 0
     energy = normal_energy
     i_x = i_y = i_z = kinetic = 0.0
     for i in range(n):
-        vx = v[i, 0]
-        vy = v[i, 1]
-        px = p[i, 0] + dt * vx
-        py = p[i, 1] + dt * vy
-        p[i, 0] = px
-        p[i, 1] = py
-        fx = friction[i, 0]
-        fy = friction[i, 1]
+        vx = state.v[i, 0]
+        vy = state.v[i, 1]
+        px = state.p[i, 0] + dt * vx
+        py = state.p[i, 1] + dt * vy
+        state.p[i, 0] = px
+        state.p[i, 1] = py
+        fx = state.friction[i, 0]
+        fy = state.friction[i, 1]
         if rubber:
-            if not stuck[i] and k_c[i] > 0.0:
+            if not stuck[i] and work.k_c[i] > 0.0:
                 # the contact spring carries exactly the sliding force (viscous part excluded)
-                anchor[i, 0] = px + (fx + visc[i] * vx) / k_c[i]
-                anchor[i, 1] = py + (fy + visc[i] * vy) / k_c[i]
-            ex = px - anchor[i, 0]
-            ey = py - anchor[i, 1]
-            energy += 0.5 * k_c[i] * (ex * ex + ey * ey)
+                state.anchor[i, 0] = px + (fx + work.visc[i] * vx) / work.k_c[i]
+                state.anchor[i, 1] = py + (fy + work.visc[i] * vy) / work.k_c[i]
+            ex = px - state.anchor[i, 0]
+            ey = py - state.anchor[i, 1]
+            energy += 0.5 * work.k_c[i] * (ex * ex + ey * ey)
         else:
-            anchor[i, 0] = px
-            anchor[i, 1] = py
-        root_prev[i, 0] = root[i, 0]
-        root_prev[i, 1] = root[i, 1]
-        f_n = fn[i]
+            state.anchor[i, 0] = px
+            state.anchor[i, 1] = py
+        state.root_prev[i, 0] = state.root[i, 0]
+        state.root_prev[i, 1] = state.root[i, 1]
+        f_n = work.fn[i]
         if write_nodes:
             row = out[i]
             row[O_POS] = px
@@ -357,9 +296,9 @@ def _finish(
             row[O_FN] = f_n
             row[O_FRICTION] = fx
             row[O_FRICTION + 1] = fy
-            row[O_DISP] = px - root[i, 0]
-            row[O_DISP + 1] = py - root[i, 1]
-        a_i = area[i]
+            row[O_DISP] = px - state.root[i, 0]
+            row[O_DISP + 1] = py - state.root[i, 1]
+        a_i = node.area[i]
         contact_area += a_i
         held = stuck[i]
         stick_area += a_i if held else 0.0
@@ -372,39 +311,37 @@ def _finish(
         m_x += dy * f_n + origin_z * fy
         m_y -= origin_z * fx + dx * f_n
         m_z += dx * fy - dy * fx
-        m = mass[i]
-        ax = m * (vx - v_old[i, 0])
-        ay = m * (vy - v_old[i, 1])
+        m = node.mass[i]
+        ax = m * (vx - state.v_old[i, 0])
+        ay = m * (vy - state.v_old[i, 1])
         i_x += ax
         i_y += ay
         i_z += dx * ay - dy * ax
         kinetic += 0.5 * m * (vx * vx + vy * vy)
     # K u^{n+1} = K (p^n - r^{n+1}) + dt K v, row by row (a contact at rest adds zeros), and the cantilevers' and
     # membrane's energy 1/2 u^T K u from it
-    kt = nodes[N_KT]
-    kd = dg[1]
-    ko = ofd[1]
-    offv = st[S_OFFV]
-    rho = st[S_RHO]
+    ncol = system.ncol
+    kd = system.diagonal[1]
+    ko = system.off_diagonal[1]
     off_scale = dt * k_scale
     for i in range(n):
-        vx = dt * v[i, 0]
-        vy = dt * v[i, 1]
-        kx = ku[2 * i] + kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
-        ky = ku[2 * i + 1] + kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
+        vx = dt * state.v[i, 0]
+        vy = dt * state.v[i, 1]
+        kx = ku[2 * i] + node.kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
+        ky = ku[2 * i + 1] + node.kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
         if k_scale > 0.0:
-            kx += off_scale * (offv[i, 0] + rho[i, 0])
-            ky += off_scale * (offv[i, 1] + rho[i, 1])
+            kx += off_scale * (state.offv[i, 0] + state.rho[i, 0])
+            ky += off_scale * (state.offv[i, 1] + state.rho[i, 1])
         else:
             for j in range(WIDTH):
                 c = ncol[i, j]
-                ux = dt * v[c, 0]
-                uy = dt * v[c, 1]
+                ux = dt * state.v[c, 0]
+                uy = dt * state.v[c, 1]
                 kx += ko[i, j, 0] * ux + ko[i, j, 1] * uy
                 ky += ko[i, j, 2] * ux + ko[i, j, 3] * uy
         ku[2 * i] = kx
         ku[2 * i + 1] = ky
-        energy += 0.5 * ((p[i, 0] - root[i, 0]) * kx + (p[i, 1] - root[i, 1]) * ky)
+        energy += 0.5 * ((state.p[i, 0] - state.root[i, 0]) * kx + (state.p[i, 1] - state.root[i, 1]) * ky)
     totals[T_FORCE] = f_x
     totals[T_FORCE + 1] = f_y
     totals[T_FORCE + 2] = f_z
@@ -481,10 +418,11 @@ def advance(
     damped = settings.damped
     max_sweeps = settings.surface_max_sweeps
     st = data.state
-    work = data.work
+    state = state_rows(st)
+    work = work_rows(data.work)
     hist = data.hist
     totals = data.totals_out
-    gap = system.nodes[N_GAP]
+    gap = node_rows(system.nodes).gap
     size = gap.shape[0]
     depth_hi = gap[n] if n < size else math.inf  # the set stays the first n nodes for gap[n-1] < depth <= gap[n]
     depth_lo = gap[n - 1]
@@ -492,16 +430,15 @@ def advance(
     span = hist.shape[0] // (2 * 2 * size)  # Anderson depth + 1
     hist_f = hist[: span * two_n].reshape((span, two_n))
     hist_g = hist[span * two_n : 2 * span * two_n].reshape((span, two_n))
-    v = st[S_V, :n]
     yaw_columns = stages.shape[1] > 6  # (K, 6) rows carry no yaw
     cps = 1.0
     sps = 0.0
     # the solve's problem and iterate: views of the first n nodes, the same for every step of this contact set
     problem = Problem(
         system.ncol, system.off_diagonal[0], system.diagonal[0], system.eig, system.cmap, data.b[:two_n],
-        work[W_FK, :n], work[W_VISC, :n], work[W_KC, :n], st[S_E0, :n], st[S_DROOT, :n],
+        work.fk[:n], work.visc[:n], work.k_c[:n], state.e0[:n], state.d_root[:n],
     )  # fmt: skip
-    it = Iterate(v, work[W_LIMIT, :n], st[S_FRIC, :n], data.stuck[:n], st[S_OFFV, :n], st[S_RHO, :n])
+    it = Iterate(state.v[:n], work.limit[:n], state.friction[:n], data.stuck[:n], state.offv[:n], state.rho[:n])
     c = carry[0]
     counts = stats[0]
     for k in range(k0, stages.shape[0]):

@@ -6,6 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from fingertip_sim.model.state import BoolArray, FloatArray
 
@@ -66,6 +67,69 @@ class Data(NamedTuple):
     hist: FloatArray  # Anderson history: residuals, then iterates
     nodes_out: FloatArray  # (size, 8) per-node outputs of the last step (O_*)
     totals_out: FloatArray  # (14,) totals of the last step (T_*)
+
+
+class NodeRows(NamedTuple):
+    """Model: the packed node rows (``ContactSystem.nodes``) by name, views built by ``node_rows``."""
+
+    x: FloatArray  # (size,) the cantilever's in-plane position [m]
+    y: FloatArray
+    gap: FloatArray  # (size,) the depth at which the node touches down [m]
+    area: FloatArray  # (size,) the node's tile [m^2]
+    kn: FloatArray  # (size,) normal stiffness [N/m]
+    kt: FloatArray  # (size,) the cantilever's tangential stiffness [N/m]
+    mass: FloatArray  # (size,) [kg]
+    l0: FloatArray  # (size,) the cantilever's length [m]
+
+
+class StateRows(NamedTuple):
+    """Data in/out: the packed node state (``Data.state``) by name, views built by ``state_rows``."""
+
+    p: FloatArray  # (size, 2) free ends [m]
+    v: FloatArray  # (size, 2) velocities [m/s]
+    v_old: FloatArray  # (size, 2) the last step's velocities
+    anchor: FloatArray  # (size, 2) rubber contact springs' anchors on the plate [m]
+    root_prev: FloatArray  # (size, 2) the last step's roots [m]
+    root: FloatArray  # (size, 2) this step's roots [m]
+    e0: FloatArray  # (size, 2) rubber: the contact springs' extension at the step's start [m]
+    friction: FloatArray  # (size, 2) [N]
+    d_root: FloatArray  # (size, 2) the roots' motion over the step [m]
+    offv: FloatArray  # (size, 2) the solve's sum_j A_ij v_j (``Iterate``)
+    rho: FloatArray  # (size, 2) the residual its last sweep leaves
+
+
+class WorkRows(NamedTuple):
+    """Data: the step's per-node work (``Data.work``) by name, views built by ``work_rows``; the rows from ``W_GX``
+    on are the coarse correction's (``Levels.grad``)."""
+
+    fn: FloatArray  # (size,) normal forces [N]
+    fs: FloatArray  # (size,) static friction limits [N]
+    fk: FloatArray  # (size,) kinetic friction limits [N]
+    limit: FloatArray  # (size,) each node's limit this step: static while it sticks, else kinetic [N]
+    visc: FloatArray  # (size,) viscous friction c A [N s/m]
+    k_c: FloatArray  # (size,) rubber contact springs [N/m]
+
+
+# One place that names the packed rows (the kernels used to slice them each on their own); a handful of views per
+# call, no copy
+@njit(cache=True, nogil=True)
+def node_rows(nodes: FloatArray) -> NodeRows:
+    """Views of the (N_L0 + 1, size) packed node rows."""
+    return NodeRows(nodes[N_X], nodes[N_Y], nodes[N_GAP], nodes[N_AREA], nodes[N_KN], nodes[N_KT], nodes[N_MASS],
+                    nodes[N_L0])  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def state_rows(state: FloatArray) -> StateRows:
+    """Views of the (S_ROWS, size, 2) packed node state."""
+    return StateRows(state[S_P], state[S_V], state[S_VOLD], state[S_ANCHOR], state[S_RPREV], state[S_ROOT],
+                     state[S_E0], state[S_FRIC], state[S_DROOT], state[S_OFFV], state[S_RHO])  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def work_rows(work: FloatArray) -> WorkRows:
+    """Views of the (W_ROWS, size) packed work's first rows."""
+    return WorkRows(work[W_FN], work[W_FS], work[W_FK], work[W_LIMIT], work[W_VISC], work[W_KC])
 
 
 class Levels(NamedTuple):
