@@ -286,6 +286,11 @@ def run_cell(cell: Cell, tier: str, node_spacing: float) -> Outcome:
     ok = np.all(np.isfinite(energy))
     spin = np.asarray(checked.spin)
     margin = energy_margin(ts, energy, cell.press_steps - 1, inertia, checked.stage_work(), spin) if ok else math.nan
+    return _verdict(cell, tier, limit_ratio, margin)
+
+
+def _verdict(cell: Cell, tier: str, limit_ratio: float, margin: float) -> Outcome:
+    """ok, or FAIL naming what broke: the friction limit exceeded, or energy created (or not reported)."""
     problems = []
     if limit_ratio > 1.0 + LIMIT_RTOL:
         problems.append(f"friction limit exceeded (|F_t|/limit = {limit_ratio:.6g})")
@@ -293,8 +298,7 @@ def run_cell(cell: Cell, tier: str, node_spacing: float) -> Outcome:
         problems.append("elastic energy not reported")
     elif margin < -ENERGY_RTOL:
         problems.append(f"energy created (margin {margin:.3g})")
-    status = "FAIL" if problems else "ok"
-    return Outcome(cell.name, tier, status, "; ".join(problems), limit_ratio, margin)
+    return Outcome(cell.name, tier, "FAIL" if problems else "ok", "; ".join(problems), limit_ratio, margin)
 
 
 def _run_load_cell(cell: Cell, tier: str, config: FingertipConfig, model: Fingertip) -> Outcome:
@@ -350,14 +354,7 @@ def _run_load_cell(cell: Cell, tier: str, config: FingertipConfig, model: Finger
     w = np.asarray(work)
     scale = max(float(np.max(np.abs(energy - energy[0]))), float(np.max(np.abs(w))), 1e-300)
     margin = float(np.min(w - (energy - energy[0])) / scale) if np.all(np.isfinite(energy)) else math.nan
-    problems = []
-    if limit_ratio > 1.0 + LIMIT_RTOL:
-        problems.append(f"friction limit exceeded (|F_t|/limit = {limit_ratio:.6g})")
-    if math.isnan(margin):
-        problems.append("elastic energy not reported")
-    elif margin < -ENERGY_RTOL:
-        problems.append(f"energy created (margin {margin:.3g})")
-    return Outcome(cell.name, tier, "FAIL" if problems else "ok", "; ".join(problems), limit_ratio, margin)
+    return _verdict(cell, tier, limit_ratio, margin)
 
 
 def cell_depth(cell: Cell, model: Fingertip) -> float:
