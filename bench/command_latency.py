@@ -28,7 +28,6 @@ import argparse
 import math
 import os
 import platform
-import random
 import signal
 import subprocess
 import sys
@@ -41,6 +40,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from node_rate import add_domain_argument, use_own_domain  # bench/: the benchmarks' own DDS domain
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.utilities import try_shutdown
@@ -166,11 +166,9 @@ def main() -> int:
     parser.add_argument("--rates", type=int, nargs="*", default=[200, 1000], help="publishing rates [Hz]")
     parser.add_argument("--tiers", nargs="*", default=["bundle", "surface"])
     parser.add_argument("--out", default=None, help="write the Markdown report here")
-    parser.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one in 210-232)")
+    add_domain_argument(parser)
     args = parser.parse_args()
-    # a domain of its own, so that no other node on this machine is measured by mistake
-    os.environ["ROS_DOMAIN_ID"] = str(args.domain if args.domain is not None else random.randint(210, 232))
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    use_own_domain(args.domain)
     rclpy.init()
     load = os.getloadavg()
     lines = [

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import random
 import sys
 import time
 from dataclasses import dataclass, field
@@ -30,7 +29,13 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from node_rate import spin_for, start_node, stop_node  # bench/: the same node start-up as the rate benchmark
+from node_rate import (  # bench/: the same node start-up as the rate benchmark
+    add_domain_argument,
+    spin_for,
+    start_node,
+    stop_node,
+    use_own_domain,
+)
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from std_msgs.msg import Float64
@@ -143,10 +148,9 @@ def main() -> int:
     parser.add_argument("--fingers", type=int, default=5)
     parser.add_argument("--tiers", nargs="*", default=["bundle", "surface"])
     parser.add_argument("--out", default=None, help="write the Markdown report here")
-    parser.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one in 210-232)")
+    add_domain_argument(parser)
     args = parser.parse_args()
-    os.environ["ROS_DOMAIN_ID"] = str(args.domain if args.domain is not None else random.randint(210, 232))
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    use_own_domain(args.domain)
     rclpy.init()
     load = os.getloadavg()
     lines = [

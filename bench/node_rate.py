@@ -113,6 +113,17 @@ class Probe(Node):
                     self.gc_generation = int(self.diag.get("gc_pause_max_generation", "-1"))
 
 
+def add_domain_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one in 210-232)")
+
+
+def use_own_domain(domain: int | None) -> None:
+    """A DDS domain of the benchmark's own on loopback, so that no other node on this machine is measured by
+    mistake; before ``rclpy.init`` and before any node is started."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain if domain is not None else random.randint(210, 232))
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
 def spin_for(node: Node, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -253,11 +264,9 @@ def main() -> int:
                         help="rates for the calibrated fingerpad (bundle tier, the thesis's protocol); none to skip")
     parser.add_argument("--warm-runs", type=int, default=2)
     parser.add_argument("--out", default=None, help="write the Markdown report here")
-    parser.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one in 210-232)")
+    add_domain_argument(parser)
     args = parser.parse_args()
-    # a domain of its own, so that no other node on this machine is measured by mistake
-    os.environ["ROS_DOMAIN_ID"] = str(args.domain if args.domain is not None else random.randint(210, 232))
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    use_own_domain(args.domain)
     rclpy.init()
     cfg = FingertipConfig()
     lines = [
