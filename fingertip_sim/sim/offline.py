@@ -95,8 +95,10 @@ def run_scene(
     stage = Stage(stage_config, max_depth=model.max_depth, max_orientation=model.max_orientation,
                   yaw_refusal=model.yaw_refusal)
     c = stage.config
-    stage.plate_refusal = plate_refusal(c.plate_mass, c.plate_yaw_inertia, model.stuck_stiffness(), dt,
-                                        math.hypot(c.travel_x, c.travel_y))
+    k_xy, k_yaw = model.stuck_stiffness()
+    yaw = model.yaw_refusal is None  # else the plate's yaw is held: only its slide couples
+    stage.plate_refusal = plate_refusal(c.plate_mass, c.plate_yaw_inertia, (k_xy, k_yaw if yaw else 0.0), dt,
+                                        math.hypot(c.travel_x, c.travel_y) if yaw else 0.0)
     scene.check(stage)
     fed = _Fed(model)
     n_steps = max(1, round(scene.duration / dt))

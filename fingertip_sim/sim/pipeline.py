@@ -161,8 +161,11 @@ class Pipeline:
         stiffness = getattr(model, "stuck_stiffness", None)
         if stiffness is None:
             return ""
+        k_xy, k_yaw = stiffness()
+        if _yaw_refusal(model) is not None:  # the plate's yaw is held: only its slide couples
+            return plate_refusal(stage.plate_mass, stage.plate_yaw_inertia, (k_xy, 0.0), self.dt, 0.0)
         arm = math.hypot(stage.travel_x, stage.travel_y)  # the farthest the axis gets from the plate's reference
-        return plate_refusal(stage.plate_mass, stage.plate_yaw_inertia, stiffness(), self.dt, arm)
+        return plate_refusal(stage.plate_mass, stage.plate_yaw_inertia, (k_xy, k_yaw), self.dt, arm)
 
     # ------------------------------------------------------------------ changes at a step boundary
     def command(self, kind: str, value: float) -> None:

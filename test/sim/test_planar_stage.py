@@ -204,6 +204,8 @@ def test_a_plate_too_light_for_the_step_refuses_load_mode_only() -> None:
         tilted.command("load_torque", 1e-4)
     with pytest.raises(ConfigError, match="plate_mass"):
         StageConfig(plate_mass=-1.0).validated()
+    # a shape without yaw holds the plate's yaw, so its inertia does not matter
+    pipeline(dataclasses.replace(StageConfig(), plate_yaw_inertia=1e-7), shape="cylinder").command("load_x", 0.1)
 
 
 def test_making_the_plate_too_light_in_load_mode_clamps_it_and_says_so() -> None:
