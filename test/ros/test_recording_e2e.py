@@ -197,8 +197,12 @@ def test_bag_matches_what_subscribers_received(session: dict[str, Any]) -> None:
     commands = [(m.name[0], m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) for _, m in got[f"{REC}/command_log"]]
     names = [n for n, _ in commands]
     assert names[:3] == ["depth", "normal_force", "velocity"] and {"tare", "parameters", "reset"} <= set(names)
-    planar = ["velocity", "velocity_y", "yaw_rate", "load_x", "load_y", "load_torque"]
-    assert names[names.index("tare") + 1:][:6] == planar
+    # each message's components together and in order; the two topics in either order (DDS orders per topic only:
+    # under load a fresh-clone CI run applied the later-published load first)
+    planar = {"velocity", "velocity_y", "yaw_rate", "load_x", "load_y", "load_torque"}
+    after_tare = [n for n in names[names.index("tare") + 1:] if n in planar][:6]
+    runs = [after_tare[:3], after_tare[3:]]
+    assert sorted(runs) == [["load_x", "load_y", "load_torque"], ["velocity", "velocity_y", "yaw_rate"]], after_tare
     joints = got[f"{REC}/joint_states"]
     assert abs(len(joints) - SECONDS * 100) <= 1 and list(joints[0][1].name) == list(JOINT_NAMES)  # 100 Hz
     plate_y = JOINT_NAMES.index("plate_y")
