@@ -29,8 +29,10 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from node_rate import (  # bench/: the same node start-up as the rate benchmark
+from node_rate import (  # bench/: the same node start-up and motion as the rate benchmark
+    HEMISPHERE,
     add_domain_argument,
+    slide_back_and_forth,
     spin_for,
     start_node,
     stop_node,
@@ -109,18 +111,10 @@ def measure(tier: str, n: int, seconds: float) -> list[dict[str, Any]]:
             rclpy.spin_once(hand, timeout_sec=0.01)
         hand.command("depth", 1.0e-3)
         spin_for(hand, 1.0)
-        direction = 1.0
-        hand.command("velocity", 5.0e-3)
+        hand.command("velocity", HEMISPHERE.speed)
         spin_for(hand, 1.0)
         hand.recording = True
-        stop_at = time.monotonic() + seconds
-        next_flip = time.monotonic() + 2.5
-        while time.monotonic() < stop_at:
-            rclpy.spin_once(hand, timeout_sec=0.01)
-            if time.monotonic() >= next_flip:  # +-12.5 mm strokes, well inside the travel
-                direction = -direction
-                hand.command("velocity", direction * 5.0e-3)
-                next_flip += 5.0
+        slide_back_and_forth(hand, lambda v: hand.command("velocity", v), HEMISPHERE.speed, HEMISPHERE.stroke, seconds)
         hand.recording = False
         spin_for(hand, 1.5)  # the diagnostics of the window's end
     finally:

@@ -42,7 +42,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from node_rate import HEMISPHERE, NS, Probe, spin_for, start_node, stop_node  # the node-rate bench's own probe
+from node_rate import (  # the node-rate bench's own probe
+    HEMISPHERE,
+    NS,
+    Probe,
+    slide_back_and_forth,
+    spin_for,
+    start_node,
+    stop_node,
+)
 
 from fingertip_sim.ros.step_profile import PHASES, WIDTH, StepProfile
 
@@ -110,20 +118,13 @@ def measure(tier: str, seconds: float, rate: int, env: dict[str, str] | None = N
         kind, value = HEMISPHERE.press
         probe.cmd[kind].publish(Float64(data=value))
         spin_for(probe, 1.0)
-        direction = 1.0
         probe.cmd["velocity"].publish(Float64(data=HEMISPHERE.speed))
         spin_for(probe, 1.0)  # warm-up: first slip
         probe.recording = True
         probe.clouds = 0
         cpu0, wall0 = thread_cpu_ticks(proc.pid), time.monotonic()
-        end = time.monotonic() + seconds
-        next_flip = time.monotonic() + HEMISPHERE.stroke / 2.0
-        while time.monotonic() < end:
-            rclpy.spin_once(probe, timeout_sec=0.01)
-            if time.monotonic() >= next_flip:
-                direction = -direction
-                probe.cmd["velocity"].publish(Float64(data=direction * HEMISPHERE.speed))
-                next_flip += HEMISPHERE.stroke
+        slide_back_and_forth(probe, lambda v: probe.cmd["velocity"].publish(Float64(data=v)), HEMISPHERE.speed,
+                             HEMISPHERE.stroke, seconds)
         probe.recording = False
         cpu1, wall1 = thread_cpu_ticks(proc.pid), time.monotonic()
     finally:

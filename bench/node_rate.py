@@ -30,6 +30,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -124,6 +125,21 @@ def use_own_domain(domain: int | None) -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
+def slide_back_and_forth(node: Node, velocity: Callable[[float], None], speed: float, stroke: float,
+                         seconds: float) -> None:
+    """Spin ``node`` for ``seconds`` while commanding ``velocity(+-speed)``, reversed every ``stroke`` seconds, the
+    first reversal half a stroke in (the slide already runs at +speed): strokes centred on the start."""
+    direction = 1.0
+    end = time.monotonic() + seconds
+    next_flip = time.monotonic() + stroke / 2.0
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.01)
+        if time.monotonic() >= next_flip:
+            direction = -direction
+            velocity(direction * speed)
+            next_flip += stroke
+
+
 def spin_for(node: Node, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -207,19 +223,12 @@ def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHE
         kind, value = motion.press
         probe.cmd[kind].publish(Float64(data=value))
         spin_for(probe, 1.0)
-        direction = 1.0
         probe.cmd["velocity"].publish(Float64(data=motion.speed))
         spin_for(probe, min(1.0, motion.stroke / 2.0))  # warm-up: first slip
         probe.recording = probe.gc_watch = True
         probe.arrivals.clear()
-        end = time.monotonic() + seconds
-        next_flip = time.monotonic() + motion.stroke / 2.0
-        while time.monotonic() < end:
-            rclpy.spin_once(probe, timeout_sec=0.01)
-            if time.monotonic() >= next_flip:
-                direction = -direction
-                probe.cmd["velocity"].publish(Float64(data=direction * motion.speed))
-                next_flip += motion.stroke
+        slide_back_and_forth(probe, lambda v: probe.cmd["velocity"].publish(Float64(data=v)), motion.speed,
+                             motion.stroke, seconds)
         probe.recording = False
         spin_for(probe, 1.2)  # one more diagnostics message: its window is the measurement's end
         probe.gc_watch = False
