@@ -503,21 +503,14 @@ class Stage:
         if not yaw_free:  # a tier without yaw holds the plate's yaw (no torque can act on the contact)
             plate.yaw, plate.wz = 0.0, 0.0
         self._plate_moved = True
-        held = []
+        held: list[str] = []
         # the fingertip's travel relative to the plate and its speed over it are the axes' own limits
-        for axis, travel, speed in (("x", c.travel_x, c.max_speed_x), ("y", c.travel_y, c.max_speed_y),
-                                    ("yaw", c.yaw_travel, c.max_yaw_rate)):
-            pos, vel = _PLATE_AXES[axis]
-            stage_pos = getattr(self, _STAGE_AXES[axis])
-            p, v = getattr(plate, pos), getattr(plate, vel)
-            if abs(v) > speed:
-                v = math.copysign(speed, v)
-                held.append(f"{axis} speed {speed:g} (stage.{_SPEED_NAMES[axis]})")
-            if abs(p - stage_pos) > travel:
-                p, v = stage_pos + math.copysign(travel, p - stage_pos), 0.0
-                held.append(f"{axis} travel {travel:g} (stage.{_TRAVEL_NAMES[axis]})")
-            setattr(plate, pos, p)
-            setattr(plate, vel, v)
+        plate.x, plate.vx = _bounded(plate.x, plate.vx, self._x, c.travel_x, c.max_speed_x,
+                                     ("x", "max_speed_x", "travel_x"), held)
+        plate.y, plate.vy = _bounded(plate.y, plate.vy, self._y, c.travel_y, c.max_speed_y,
+                                     ("y", "max_speed_y", "travel_y"), held)
+        plate.yaw, plate.wz = _bounded(plate.yaw, plate.wz, self._yaw, c.yaw_travel, c.max_yaw_rate,
+                                       ("yaw", "max_yaw_rate", "yaw_travel"), held)
         self.planar_limit = ", ".join(held)
 
     @property
@@ -575,10 +568,18 @@ class Stage:
         )
 
 
-_PLATE_AXES = {"x": ("x", "vx"), "y": ("y", "vy"), "yaw": ("yaw", "wz")}
-_STAGE_AXES = {"x": "_x", "y": "_y", "yaw": "_yaw"}
-_SPEED_NAMES = {"x": "max_speed_x", "y": "max_speed_y", "yaw": "max_yaw_rate"}
-_TRAVEL_NAMES = {"x": "travel_x", "y": "travel_y", "yaw": "yaw_travel"}
+def _bounded(pos: float, vel: float, stage_pos: float, travel: float, speed: float, names: tuple[str, str, str],
+             held: list[str]) -> tuple[float, float]:
+    """The plate's ``pos``, ``vel`` on one axis held to the axis's ``speed`` and to its ``travel`` around the
+    stage's ``stage_pos``; what held it is appended to ``held``. ``names``: the axis and its two parameters."""
+    axis, speed_name, travel_name = names
+    if abs(vel) > speed:
+        vel = math.copysign(speed, vel)
+        held.append(f"{axis} speed {speed:g} (stage.{speed_name})")
+    if abs(pos - stage_pos) > travel:
+        pos, vel = stage_pos + math.copysign(travel, pos - stage_pos), 0.0
+        held.append(f"{axis} travel {travel:g} (stage.{travel_name})")
+    return pos, vel
 
 
 def _clip(v: float, limit: float) -> float:
