@@ -32,6 +32,7 @@ setup(
     entry_points={
         "console_scripts": [
             "fingertip_node = fingertip_sim.ros.lifecycle:run_node",  # signals first, then the heavy imports
+            "fingertip_hand = fingertip_sim.ros.lifecycle:run_hand",  # several fingertips, one physics thread
             "fingertip_replay = fingertip_sim.ros.replay:main",
             "grasp_controller = fingertip_sim.ros.grasp_controller:main",
             "fingertip-sim = fingertip_sim.cli:main",

@@ -1,12 +1,13 @@
-"""Benchmark: a hand of fingertips on one machine, each node in its own process and namespace.
+"""Benchmark: a hand of fingertips on one machine, each in its own namespace: a process each, or one process.
 
 Not a unit test; run it by hand and commit its output (``bench/HAND.md``)::
 
     . scripts/env.sh && python bench/hand.py --seconds 60 --out bench/HAND.md
 
-For each tier (bundle, then the default surface) it starts ``--fingers`` (5) ``fingertip_node`` processes
-at 1 kHz physics and wrench rate, namespaced ``/hand/f0`` .. ``/hand/f4`` (``-r __ns:=...``, the way
-``launch/hand.launch.xml`` separates them), presses each to 1 mm and slides it back and forth at 5 mm/s.
+For each tier (bundle, then the default surface) and layout it starts ``--fingers`` (5) fingertips at 1 kHz
+physics and wrench rate, namespaced ``/hand/f0`` .. ``/hand/f4``: ``processes``, one ``fingertip_node`` each
+(``-r __ns:=...``, the way ``launch/hand.launch.xml`` separates them), or ``one process``, a ``fingertip_hand``
+hosting them all (fingertip_sim/ros/hand.py); it presses each to 1 mm and slides it back and forth at 5 mm/s.
 One subscriber process (this one, single-threaded rclpy) takes every ``~/wrench``; each message's
 middleware receive time (``MessageInfo['received_timestamp']``, not this executor's wake-up) gives the
 intervals. Per finger over the window: wrenches received vs due (from the first and last stamp seen), the
@@ -41,6 +42,8 @@ from node_rate import (  # bench/: the same node start-up and motion as the rate
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from std_msgs.msg import Float64
+
+from fingertip_sim.ros.demo import node_executable
 
 RATE = 1000
 PERIOD_NS = 1_000_000_000 // RATE
@@ -94,13 +97,20 @@ class Hand(Node):
             pubs[kind].publish(Float64(data=value))
 
 
-def measure(tier: str, n: int, seconds: float) -> list[dict[str, Any]]:
+LAYOUTS = ("processes", "one process")
+
+
+def measure(tier: str, n: int, seconds: float, layout: str) -> list[dict[str, Any]]:
+    """``layout``: one ``fingertip_node`` process per finger, or all fingers in one ``fingertip_hand``."""
     fingers = [Finger(f"/hand/f{i}") for i in range(n)]
     hand = Hand(fingers)
     procs = []
+    params = {"model.tier": tier, "rate": RATE, "wrench_rate": RATE, "start_wait": 30.0}
     try:
-        for f in fingers:
-            params = {"model.tier": tier, "rate": RATE, "wrench_rate": RATE, "start_wait": 30.0}
+        if layout == "one process":
+            command = [node_executable("fingertip_hand"), *(f.ns for f in fingers)]
+            procs.append(start_node(params, dict(os.environ), command=command))
+        for f in fingers if layout == "processes" else []:
             procs.append(start_node(params, dict(os.environ), ros_args=["-r", f"__ns:={f.ns}"]))
         end = time.monotonic() + 300.0
         while not all(f.first_seen for f in fingers):
@@ -141,6 +151,7 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=60.0, help="measurement window per tier [s]")
     parser.add_argument("--fingers", type=int, default=5)
     parser.add_argument("--tiers", nargs="*", default=["bundle", "surface"])
+    parser.add_argument("--layouts", nargs="*", default=list(LAYOUTS), choices=LAYOUTS)
     parser.add_argument("--out", default=None, help="write the Markdown report here")
     add_domain_argument(parser)
     args = parser.parse_args()
@@ -152,24 +163,27 @@ def main() -> int:
         "",
         f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {platform.machine()}, "
         f"{os.cpu_count()} cores, Python {platform.python_version()}; load average before the run "
-        f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1 / 5 / 15 min). {args.fingers} `fingertip_node` "
-        f"processes, default hemisphere, {RATE} Hz physics and wrench, each in its own namespace, pressed 1 mm and "
+        f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1 / 5 / 15 min). {args.fingers} fingertips, either "
+        "`fingertip_node` processes (`processes`) or one `fingertip_hand` process stepping every finger on one "
+        f"thread (`one process`), default hemisphere, {RATE} Hz physics and wrench, each in its own namespace, "
+        "pressed 1 mm and "
         "slid back and forth at 5 mm/s; one subscriber process (this benchmark) takes every wrench, intervals from "
         "the middleware's receive times. Goal (issue 18): each finger >= 99.9 % of its wrenches, p99 interval "
         "within 0.5 ms of the 1 ms period.",
         "",
-        "| tier | finger | received | due (from stamps) | delivered | p50 interval | p99 interval | max interval "
-        "| node overruns / steps | node step mean | node RTF |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| tier | layout | finger | received | due (from stamps) | delivered | p50 interval | p99 interval "
+        "| max interval | node overruns / steps | node step mean | node RTF |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for tier in args.tiers:
-        for r in measure(tier, args.fingers, args.seconds):
-            print(tier, r, flush=True)
-            lines.append(
-                f"| `{tier}` | `{r['ns']}` | {r['received']} | {r['due']} | {100 * r['share']:.2f} % "
-                f"| {r['p50']:.3f} ms | {r['p99']:.3f} ms | {r['max']:.2f} ms | {r['overruns']} / {r['steps']} "
-                f"| {r['step_us']} us | {r['rtf']} |"
-            )
+        for layout in args.layouts:
+            for r in measure(tier, args.fingers, args.seconds, layout):
+                print(tier, layout, r, flush=True)
+                lines.append(
+                    f"| `{tier}` | {layout} | `{r['ns']}` | {r['received']} | {r['due']} | {100 * r['share']:.2f} % "
+                    f"| {r['p50']:.3f} ms | {r['p99']:.3f} ms | {r['max']:.2f} ms | {r['overruns']} / {r['steps']} "
+                    f"| {r['step_us']} us | {r['rtf']} |"
+                )
     rclpy.try_shutdown()
     text = "\n".join(lines) + "\n"
     print(text)

@@ -147,8 +147,9 @@ def spin_for(node: Node, seconds: float) -> None:
 
 
 def start_node(params: dict[str, object], env: dict[str, str], params_file: Path | None = None,
-               ros_args: list[str] | None = None) -> subprocess.Popen[bytes]:
-    args = [node_executable(), "--ros-args", *(ros_args or [])]
+               ros_args: list[str] | None = None, command: list[str] | None = None) -> subprocess.Popen[bytes]:
+    """``command`` (default: the node's executable) with ``--ros-args``, ``ros_args``, ``params_file``, ``params``."""
+    args = [*(command or [node_executable()]), "--ros-args", *(ros_args or [])]
     if params_file is not None:
         args += ["--params-file", str(params_file)]
     for k, v in params.items():

@@ -4,7 +4,8 @@
 
 ``main`` is what ``fingertip_sim.ros.lifecycle.run_node`` (the executable's entry point) calls once the signal
 handlers are in. It builds ``FingertipNode``, spins a ``MultiThreadedExecutor`` until the node's ``finished``
-future holds an exit status, stops the node and finalises a recording. Exit statuses (``EXIT_*``, defined
+future holds an exit status, stops the node and finalises a recording (``serve``, which
+``fingertip_hand`` runs too with its hand of nodes). Exit statuses (``EXIT_*``, defined
 with the node): 0 done or shut down by SIGINT/SIGTERM, 1 model unhealthy, 2 a bad parameter, scene or command
 line (named on stderr), 3 a crash of the physics thread, 4 the recording ``record_on_start`` asked for failed
 (CI mode).
@@ -15,12 +16,16 @@ from __future__ import annotations
 import functools
 import re
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Protocol
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from rclpy.utilities import ok as rclpy_ok
 from rclpy.utilities import try_shutdown
 
@@ -59,38 +64,62 @@ def _ros_args_error(e: RuntimeError) -> str:
     return "bad ROS arguments: " + text.removeprefix("failed to initialize rcl: ")
 
 
+class Host(Protocol):
+    """What ``serve`` runs: a ``FingertipNode``, or a ``fingertip_sim.ros.hand.Hand`` of several."""
+
+    finished: Future
+
+    @property
+    def ros_nodes(self) -> Sequence[Node]: ...
+
+    def start(self) -> None: ...
+
+    def stop(self, join_timeout: float = 2.0, close_timeout: float | None = None) -> None: ...
+
+    def failed_ci_recording(self) -> str: ...
+
+    def destroy_node(self) -> None: ...
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run fingertip_sim fingertip_node``; returns the process exit status.
 
     The executable enters through ``fingertip_sim.ros.lifecycle.run_node``, which takes SIGINT/SIGTERM before
     this module's imports; rclpy's own handlers are then left out.
     """
+    return serve(sys.argv if args is None else args, FingertipNode)
+
+
+def serve(argv: list[str], build: Callable[[], Host], name: str = "fingertip_node") -> int:
+    """rclpy up with ``argv``, ``build()`` the host, spin until it finishes, shut down; the exit status. ``name``
+    prefixes what is printed on stderr."""
     code = EXIT_OK
-    node: FingertipNode | None = None
+    host: Host | None = None
     finaliser = None
     try:
-        _check_params_files(sys.argv if args is None else args)
+        _check_params_files(argv)
         try:
-            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if lifecycle.installed() else None)
+            rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO if lifecycle.installed() else None)
         except RuntimeError as e:  # RCLError, UnknownROSArgsError: a bad command line, not a shutdown
-            print(f"fingertip_node: {_ros_args_error(e)}", file=sys.stderr)
+            print(f"{name}: {_ros_args_error(e)}", file=sys.stderr)
             return EXIT_CONFIG
-        node = FingertipNode()
+        host = build()
         # on a signal: stop stepping and finalise a recording within the shutdown's budget (lifecycle)
-        finaliser = functools.partial(node.stop, join_timeout=0.1, close_timeout=0.5)
+        finaliser = functools.partial(host.stop, join_timeout=0.1, close_timeout=0.5)
         lifecycle.add_finaliser(finaliser)
         executor = MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
-        node.start()
-        executor.spin_until_future_complete(node.finished)
-        if node.finished.done():
-            code = int(node.finished.result() or 0)
+        for node in host.ros_nodes:
+            executor.add_node(node)
+        host.start()
+        executor.spin_until_future_complete(host.finished)
+        if host.finished.done():
+            code = int(host.finished.result() or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = EXIT_OK
     except (
         ConfigError, SceneError, CommandError, InvalidParameterTypeException, InvalidParameterValueException
     ) as e:
-        print(f"fingertip_node: {e}", file=sys.stderr)
+        print(f"{name}: {e}", file=sys.stderr)
         code = EXIT_CONFIG
     except RuntimeError:
         # rclpy's signal handler shuts the context down from another thread: a wait set the executor builds in
@@ -100,16 +129,16 @@ def main(args: list[str] | None = None) -> int:
             raise
         code = EXIT_OK
     finally:
-        if node is not None:
-            node.stop()
+        if host is not None:
+            host.stop()
             if finaliser is not None:
                 lifecycle.remove_finaliser(finaliser)
             # CI mode: a run whose requested recording failed did not do what it was asked, whatever the model did
             # a signal's shutdown exits 0 (lifecycle), whatever a hurried close of the bag left behind
-            if code == EXIT_OK and not lifecycle.signalled() and (why := node.failed_ci_recording()):
-                print(f"fingertip_node: the recording failed: {why}", file=sys.stderr)
+            if code == EXIT_OK and not lifecycle.signalled() and (why := host.failed_ci_recording()):
+                print(f"{name}: the recording failed: {why}", file=sys.stderr)
                 code = EXIT_RECORDING
-            node.destroy_node()
+            host.destroy_node()
         try_shutdown()
     return code
 

@@ -1,13 +1,13 @@
 """Process life of ``fingertip_node``: SIGINT and SIGTERM end it with status 0 at any moment, within a second.
 
-``run_node`` is the executable's entry point. Before the node's imports (numpy, numba, rclpy: ~0.5 s) it
-installs Python handlers for both signals and points ``signal.set_wakeup_fd`` at a pipe that a watcher
-thread reads. Python's C-level handler writes the signal number there from whichever thread the kernel
-picked, so the watcher wakes at once whatever the main thread is doing: importing, building the model,
-or waiting in ``rcl_wait``, where a Python-level handler would only run once the wait returned (a
-parameter change to the ``seed`` tier answers after ~20 s). Masking the signals and ``sigwait`` would not
-do: multiprocessing's resource tracker, started with a recording, unblocks SIGINT/SIGTERM in the main
-thread after its spawn. The watcher then
+``run_node`` is the executable's entry point (``run_hand`` that of ``fingertip_hand``). Before the node's
+imports (numpy, numba, rclpy: ~0.5 s) it installs Python handlers for both signals and points
+``signal.set_wakeup_fd`` at a pipe that a watcher thread reads. Python's C-level handler writes the signal
+number there from whichever thread the kernel picked, so the watcher wakes at once whatever the main thread
+is doing: importing, building the model, or waiting in ``rcl_wait``, where a Python-level handler would only
+run once the wait returned (a parameter change to the ``seed`` tier answers after ~20 s). Masking the
+signals and ``sigwait`` would not do: multiprocessing's resource tracker, started with a recording, unblocks
+SIGINT/SIGTERM in the main thread after its spawn. The watcher then
 
 1. runs the registered finalisers (the node's: stop the physics thread, finalise a recording) on a helper
    thread for at most ``FINALISE_TIMEOUT_S``;
@@ -39,6 +39,7 @@ _lock = threading.Lock()
 _signalled = threading.Event()
 _watcher: threading.Thread | None = None
 _exit_code = 0
+_program = "fingertip_node"  # what the shutdown's messages are prefixed with
 
 
 def installed() -> bool:
@@ -51,9 +52,10 @@ def signalled() -> bool:
     return _signalled.is_set()
 
 
-def install() -> None:
+def install(program: str = "fingertip_node") -> None:
     """Take SIGINT and SIGTERM on a watcher thread (idempotent). Call on the main thread."""
-    global _watcher
+    global _watcher, _program
+    _program = program
     if _watcher is not None:
         return
     read_fd, write_fd = os.pipe()
@@ -99,12 +101,12 @@ def _watch(read_fd: int) -> None:
         if sig is not None:
             break
     _signalled.set()
-    _say(f"fingertip_node: {signal.Signals(sig).name}, shutting down")
+    _say(f"{_program}: {signal.Signals(sig).name}, shutting down")
     helper = threading.Thread(target=_finalise, name="fingertip-finalise", daemon=True)
     helper.start()
     helper.join(FINALISE_TIMEOUT_S)
     if helper.is_alive():
-        _say(f"fingertip_node: shutdown did not finish within {FINALISE_TIMEOUT_S:g} s; exiting anyway")
+        _say(f"{_program}: shutdown did not finish within {FINALISE_TIMEOUT_S:g} s; exiting anyway")
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):
             stream.flush()
@@ -118,7 +120,7 @@ def _finalise() -> None:
         try:
             fn()
         except Exception as e:  # one failing finaliser must not keep the next from running
-            _say(f"fingertip_node: during shutdown: {type(e).__name__}: {e}")
+            _say(f"{_program}: during shutdown: {type(e).__name__}: {e}")
     rclpy = sys.modules.get("rclpy")  # not imported yet: nothing to shut down
     if rclpy is not None:
         with contextlib.suppress(Exception):
@@ -135,7 +137,18 @@ def run_node() -> None:
     install()
     from fingertip_sim.ros.entry import main
 
-    code = main()
+    _exit_with(main())
+
+
+def run_hand() -> None:
+    """Entry point of ``fingertip_hand`` (fingertip_sim.ros.hand), the same way."""
+    install("fingertip_hand")
+    from fingertip_sim.ros.hand import main
+
+    _exit_with(main())
+
+
+def _exit_with(code: int) -> NoReturn:
     set_exit_code(code)
     if signalled():
         wait_for_exit()  # the watcher is finalising and ends the process

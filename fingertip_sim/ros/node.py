@@ -37,6 +37,9 @@ exits with status 0, 1 if the model became unhealthy, 4 if the recording ``recor
 failed; 2 is a bad parameter, scene or command line, 3 a crash of the physics thread. SIGINT/SIGTERM
 shut it down cleanly (status 0).
 
+A hand (``fingertip_sim.ros.hand``) hosts several of these nodes in one process: its one thread runs each
+node's ``step_once`` in turn under one shared pacer (``attach_loop``), instead of each node's own thread.
+
 Where the rest lives: the recording control (``~/record``, the recorder's start, stop and failure) is the
 base ``fingertip_sim.ros.recording_control.RecordingControl``, the ``/diagnostics`` status the base
 ``fingertip_sim.ros.diagnostics.DiagnosticsReport``, the process entry (``main``) ``fingertip_sim.ros.entry``.
@@ -120,7 +123,7 @@ def _cloud_fields() -> list[PointField]:
     return [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1) for i, n in enumerate(CLOUD_FIELDS)]
 
 
-def _tighten_timer_slack() -> None:
+def tighten_timer_slack() -> None:
     """Ask Linux for 1 us timer slack on this thread (default 50 us) so sleeps end nearer their deadline."""
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
@@ -164,6 +167,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._stop = threading.Event()
         self.finished: Future = Future()
         self._thread = threading.Thread(target=self._run, name="fingertip-physics", daemon=True)
+        self._own_loop = True  # False in a hand: its thread steps this node (attach_loop)
 
         # state shared with diagnostics (written by the physics thread only)
         self._steps = 0
@@ -186,6 +190,12 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._gc = GcPauses()  # timed from the physics thread's start (``start``) to its end (``stop``)
         self._profile = StepProfile()  # each step's time by phase (fingertip_sim/ros/step_profile.py)
         self._start_collect_ms = 0.0
+        # the loop's own state (begin)
+        self._duration_ns = 0
+        self._diag_window = (0, 0, 0)
+        self._diag_on_wall = True
+        self._next_diag = 0
+        self._check_outputs = False
 
         reliable = QoSProfile(depth=10)
         self._wrench_wire = WrenchStampedWire(cfg.frame_id)  # ~/wrench serialised here (_publish_signals)
@@ -267,7 +277,17 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         gc.collect()
         self._start_collect_ms = (time.perf_counter_ns() - started) * 1e-6
         self._gc.install()
-        self._thread.start()
+        if self._own_loop:
+            self._thread.start()
+
+    @property
+    def ros_nodes(self) -> list[FingertipNode]:
+        """The ROS nodes of this host, for the executor (fingertip_sim.ros.entry; a hand has several)."""
+        return [self]
+
+    def request_stop(self) -> None:
+        """Step no more (the loop ends at its next step); ``stop`` also joins the loop and closes a recording."""
+        self._stop.set()
 
     def stop(self, join_timeout: float = 2.0, close_timeout: float | None = None) -> None:
         """Stop stepping and finalise a recording; the timeouts [s] bound the join and the bag's close."""
@@ -416,131 +436,155 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             self._player.reset()
 
     def _run(self) -> None:
-        _tighten_timer_slack()
+        tighten_timer_slack()
         try:
-            self._loop()
+            if not self.wait_for_listener(time.monotonic_ns() + round(self.node_config.start_wait * 1e9)):
+                return
+            self._pacer.start()
+            self.begin(time.time_ns())
+            pacer = self._pacer
+            while self.step_once():
+                pacer.wait()
         except Exception as e:  # the node must not hang silently when the loop dies
-            if not self.context.ok():
-                return  # SIGINT/SIGTERM shut the context down under a publish: a normal end
-            self.get_logger().fatal(f"physics thread crashed: {type(e).__name__}: {e}")
-            self._finish(EXIT_CRASH)
+            self.crashed(e)
 
-    def _loop(self) -> None:
-        cfg = self.node_config
-        pipe = self._pipe
-        wait_until = time.monotonic_ns() + round(cfg.start_wait * 1e9)
-        while self._wrench_pub.get_subscription_count() == 0 and time.monotonic_ns() < wait_until:
-            # ~/record answers while the loop waits for its first subscriber; resets and tares wait for t = 0
+    # --------------------------------------------------- the loop's parts, also run by a hand (fingertip_sim.ros.hand)
+    def crashed(self, error: Exception) -> None:
+        """The physics loop died with ``error``: say so and end with EXIT_CRASH (unless rclpy is shutting down)."""
+        if not self.context.ok():
+            return  # SIGINT/SIGTERM shut the context down under a publish: a normal end
+        self.get_logger().fatal(f"physics thread crashed: {type(error).__name__}: {error}")
+        self._finish(EXIT_CRASH)
+
+    def attach_loop(self, thread: threading.Thread, pacer: Pacer) -> None:
+        """Let ``thread`` (a hand's, started by its owner) step this node, paced by ``pacer``, instead of the
+        node's own thread: services wait on it and ``stop`` joins it. Call before ``start``."""
+        self._thread = thread
+        self._pacer = pacer
+        self._own_loop = False
+
+    def wait_for_listener(self, until_ns: int) -> bool:
+        """Before the first step: wait (monotonic ns) until ``~/wrench`` has a subscriber or ``until_ns``, answering
+        ``~/record`` meanwhile (resets and tares wait for t = 0). False if the node was stopped."""
+        while self._wrench_pub.get_subscription_count() == 0 and time.monotonic_ns() < until_ns:
             for entry in [e for e in self._queue if e[0] == "record"]:
                 self._queue.remove(entry)
                 self._install_recorder(entry[1], entry[-1])
                 entry[-2].set()
             if self._stop.wait(0.01):
-                return
-        self._t0_wall_ns = time.time_ns()
-        period = self._period_ns
+                return False
+        return not self._stop.is_set()
+
+    def begin(self, t0_wall_ns: int) -> None:
+        """Anchor the stamps at ``t0_wall_ns`` (wall clock) just after the pacer started: step 0 comes next."""
+        cfg = self.node_config
         pacer = self._pacer
-        duration_ns = round(cfg.duration * 1e9)
-        pacer.start()
-        diag_window = (pacer.started_ns, 0, 0)
+        self._t0_wall_ns = t0_wall_ns
+        self._duration_ns = round(cfg.duration * 1e9)
+        self._diag_window = (pacer.started_ns, 0, 0)
         # at 1:1 diagnostics keep wall-clock time (a monitor of a real-time loop wants them even when it lags);
         # off 1:1 they follow simulated time, what a use_sim_time graph sees, and a bag holds the same number
-        diag_on_wall = pacer.real_time
+        self._diag_on_wall = pacer.real_time
         # off 1:1 on the multiples of the diagnostics period, so they fall on output steps (and /clock ticks)
-        next_diag = pacer.started_ns if diag_on_wall else round(1e9 / cfg.diagnostics_rate)
-        check_outputs = not pacer.real_time  # at 1:1 every output is published (a subscriber may come any step)
+        self._next_diag = pacer.started_ns if self._diag_on_wall else round(1e9 / cfg.diagnostics_rate)
+        self._check_outputs = not pacer.real_time  # at 1:1 every output is published (a subscriber may come any step)
+
+    def step_once(self) -> bool:
+        """One step: commands, stage -> model -> loadcell, outputs, diagnostics. False once the node is done
+        (stopped, or its CI run ended); the caller then steps it no more. The pacer's wait is the caller's."""
+        if self._stop.is_set():
+            return False
+        cfg = self.node_config
+        pipe = self._pipe
         profile = self._profile
         marks, pipe_marks, clock_ns = profile.marks, pipe.marks, time.perf_counter_ns
-        while not self._stop.is_set():
-            marks[0] = clock_ns()
-            if (now := time.monotonic_ns()) >= self._next_graph_ns:
-                self._check_graph(now, outputs=check_outputs)
-            sim_ns = pipe.sim_ns
-            # topic commands before queued requests: a command that arrived before a reset must not outlive it
-            self._take_commands()
-            self._apply_commands(sim_ns)
-            if self._queue:
-                self._drain(sim_ns)
-                cfg = self.node_config
-            if self._announce_recording:
-                self._announce_recording = False
-                rec = self._recorder
-                if rec is not None:
-                    rec.annotate(stamp_origin_ns=self._t0_wall_ns, record_start_sim_ns=sim_ns, period_ns=period)
-            if self._player is not None:
-                for ev in self._player.due(sim_ns * 1e-9):
-                    try:
-                        pipe.command(ev.kind, ev.value)
-                        self._log_command(ev.kind, ev.value, time.time_ns(), sim_ns)
-                    except CommandError as e:
-                        self.get_logger().error(f"scene command refused: {e}")
+        marks[0] = clock_ns()
+        if (now := time.monotonic_ns()) >= self._next_graph_ns:
+            self._check_graph(now, outputs=self._check_outputs)
+        sim_ns = pipe.sim_ns
+        # topic commands before queued requests: a command that arrived before a reset must not outlive it
+        self._take_commands()
+        self._apply_commands(sim_ns)
+        if self._queue:
+            self._drain(sim_ns)
+            cfg = self.node_config
+        if self._announce_recording:
+            self._announce_recording = False
+            rec = self._recorder
+            if rec is not None:
+                rec.annotate(stamp_origin_ns=self._t0_wall_ns, record_start_sim_ns=sim_ns, period_ns=self._period_ns)
+        if self._player is not None:
+            for ev in self._player.due(sim_ns * 1e-9):
+                try:
+                    pipe.command(ev.kind, ev.value)
+                    self._log_command(ev.kind, ev.value, time.time_ns(), sim_ns)
+                except CommandError as e:
+                    self.get_logger().error(f"scene command refused: {e}")
 
-            marks[1] = clock_ns()
-            state = pipe.step()
-            marks[5] = clock_ns()
-            sim_ns = pipe.sim_ns
-            self._steps, self._sim_ns = pipe.k, sim_ns
-            stamp_ns = self._t0_wall_ns + sim_ns
-            if pipe.fault:
-                self._unhealthy_reason = pipe.fault
-                self.get_logger().error(
-                    f"model unhealthy: {pipe.fault}; resetting the model", throttle_duration_sec=1.0
-                )
-                if duration_ns > 0:
-                    self._publish_diagnostics(diag_window)
-                    self._finish(EXIT_UNHEALTHY)
-                    return
-            if pipe.notice:  # force control held at the depth limit short of its set-point
-                self.get_logger().warning(pipe.notice, throttle_duration_sec=1.0)
+        marks[1] = clock_ns()
+        state = pipe.step()
+        marks[5] = clock_ns()
+        sim_ns = pipe.sim_ns
+        self._steps, self._sim_ns = pipe.k, sim_ns
+        stamp_ns = self._t0_wall_ns + sim_ns
+        if pipe.fault:
+            self._unhealthy_reason = pipe.fault
+            self.get_logger().error(f"model unhealthy: {pipe.fault}; resetting the model", throttle_duration_sec=1.0)
+            if self._duration_ns > 0:
+                self._publish_diagnostics(self._diag_window)
+                self._finish(EXIT_UNHEALTHY)
+                return False
+        if pipe.notice:  # force control held at the depth limit short of its set-point
+            self.get_logger().warning(pipe.notice, throttle_duration_sec=1.0)
 
-            marks[6] = clock_ns()
-            if pipe.signals_due:
-                self._publish_clock(stamp_ns)
-                marks[7] = clock_ns()
-                self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)  # marks 8 (filled)
-                marks[9] = clock_ns()
-                rec = self._recorder
-                tf_due = (self._listened["tf"] or rec is not None) and self._frames.due(sim_ns)
-                joints_due = (self._listened["joints"] or rec is not None) and self._joints.due(sim_ns)
-                if tf_due or joints_due:  # the stage's state only when one of them is due
-                    stage_state = pipe.stage.state
-                    if tf_due:
-                        self._frames.on_wrench_step(sim_ns, stamp_ns, stage_state, pipe.configs, rec)
-                    if joints_due:
-                        self._joints.publish(sim_ns, stamp_ns, cfg.joint_state_rate, stage_state, state, rec)
-                marks[10] = clock_ns()
-            else:
-                marks[7] = marks[8] = marks[9] = marks[10] = marks[6]
-            if pipe.cloud_due and (self._recorder is not None or self._cloud_pub.get_subscription_count() > 0):
-                self._publish_clock(stamp_ns)
-                self._publish_cloud(state, stamp_ns, sim_ns, cfg.plate_frame_id)
-            marks[11] = clock_ns()
+        marks[6] = clock_ns()
+        if pipe.signals_due:
+            self._publish_clock(stamp_ns)
+            marks[7] = clock_ns()
+            self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)  # marks 8 (filled)
+            marks[9] = clock_ns()
+            rec = self._recorder
+            tf_due = (self._listened["tf"] or rec is not None) and self._frames.due(sim_ns)
+            joints_due = (self._listened["joints"] or rec is not None) and self._joints.due(sim_ns)
+            if tf_due or joints_due:  # the stage's state only when one of them is due
+                stage_state = pipe.stage.state
+                if tf_due:
+                    self._frames.on_wrench_step(sim_ns, stamp_ns, stage_state, pipe.configs, rec)
+                if joints_due:
+                    self._joints.publish(sim_ns, stamp_ns, cfg.joint_state_rate, stage_state, state, rec)
+            marks[10] = clock_ns()
+        else:
+            marks[7] = marks[8] = marks[9] = marks[10] = marks[6]
+        if pipe.cloud_due and (self._recorder is not None or self._cloud_pub.get_subscription_count() > 0):
+            self._publish_clock(stamp_ns)
+            self._publish_cloud(state, stamp_ns, sim_ns, cfg.plate_frame_id)
+        marks[11] = clock_ns()
 
-            now = time.monotonic_ns()
-            if (now if diag_on_wall else sim_ns) >= next_diag:
-                self._check_recorder()
-                diag_window = self._publish_diagnostics(diag_window)
-                next_diag = now + round(1e9 / cfg.diagnostics_rate) if diag_on_wall else (
-                    next_diag + round(1e9 / cfg.diagnostics_rate))
-            marks[12] = clock_ns()
-            if duration_ns > 0 and sim_ns >= duration_ns:
-                if diag_window[1] != sim_ns:  # the last status, unless the periodic one was just published
-                    self._publish_diagnostics(diag_window)
-                self.get_logger().info(
-                    f"done: {pipe.k} steps, {sim_ns * 1e-9:.6f} s simulated in {pacer.elapsed_ns() * 1e-9:.6f} s "
-                    f"of wall time (loop alone)"
-                )
-                self._finish(EXIT_UNHEALTHY if self._health_faults else EXIT_OK)
-                return
+        now = time.monotonic_ns()
+        if (now if self._diag_on_wall else sim_ns) >= self._next_diag:
+            self._check_recorder()
+            self._diag_window = self._publish_diagnostics(self._diag_window)
+            self._next_diag = now + round(1e9 / cfg.diagnostics_rate) if self._diag_on_wall else (
+                self._next_diag + round(1e9 / cfg.diagnostics_rate))
+        marks[12] = clock_ns()
+        if self._duration_ns > 0 and sim_ns >= self._duration_ns:
+            if self._diag_window[1] != sim_ns:  # the last status, unless the periodic one was just published
+                self._publish_diagnostics(self._diag_window)
+            self.get_logger().info(
+                f"done: {pipe.k} steps, {sim_ns * 1e-9:.6f} s simulated in {self._pacer.elapsed_ns() * 1e-9:.6f} s "
+                f"of wall time (loop alone)"
+            )
+            self._finish(EXIT_UNHEALTHY if self._health_faults else EXIT_OK)
+            return False
 
-            marks[13] = now = clock_ns()
-            busy = now - marks[1]  # from the pipeline's step on, as before the profile (perf = monotonic on Linux)
-            self._busy_ns += busy
-            self._busy_max_ns = max(self._busy_max_ns, busy)
-            profile.end_step(pipe_marks)
-            if not pacer.real_time and self._recorder is not None and self._wait_for_recorder(self._recorder):
-                pacer.resume()
-            pacer.wait()
+        marks[13] = now = clock_ns()
+        busy = now - marks[1]  # from the pipeline's step on, as before the profile (perf = monotonic on Linux)
+        self._busy_ns += busy
+        self._busy_max_ns = max(self._busy_max_ns, busy)
+        profile.end_step(pipe_marks)
+        if not self._pacer.real_time and self._recorder is not None and self._wait_for_recorder(self._recorder):
+            self._pacer.resume()
+        return True
 
     def _check_graph(self, now_ns: int, outputs: bool = True) -> None:
         """Which command topics have a publisher and, with ``outputs`` (off real time), which outputs a subscriber:

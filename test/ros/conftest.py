@@ -128,14 +128,16 @@ class NodeProcess:
         name: str = "fingertip_node",
         preexec_fn: Callable[[], None] | None = None,
         params_file: Path | None = None,
+        command: list[str] | None = None,
     ) -> None:
+        """``command``: run it (e.g. ``fingertip_hand`` and its namespaces) instead of the node renamed ``name``."""
         self.name = name
-        args = [node_executable(), "--ros-args", "-r", f"__node:={name}"]
+        args = [*command, "--ros-args"] if command else [node_executable(), "--ros-args", "-r", f"__node:={name}"]
         if params_file is not None:  # keyed by node name: the file's `fingertip_node:` needs name fingertip_node
             args += ["--params-file", str(params_file)]
         for k, v in params.items():
             args += ["-p", f"{k}:={v}"]
-        self.log_path = log_dir / f"{name}.log"
+        self.log_path = log_dir / f"{name.replace('/', '_')}.log"
         self._log = self.log_path.open("w")
         self.started = time.monotonic()
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, preexec_fn=preexec_fn)

@@ -14,9 +14,13 @@ from fingertip_sim.ros import entry
 class _Node:
     finished: Any = None
 
+    @property
+    def ros_nodes(self) -> list[Any]:
+        return [self]
+
     def start(self) -> None: ...
 
-    def stop(self) -> None: ...
+    def stop(self, join_timeout: float = 2.0, close_timeout: float | None = None) -> None: ...
 
     def destroy_node(self) -> None: ...
 

@@ -63,3 +63,16 @@ def test_the_hand_gives_each_fingertip_its_own_namespace_and_frames() -> None:
     assert len(namespaces) == len(set(namespaces)) == 5
     frames = [p.get("value") for p in root.iter("param") if p.get("name") in ("frame_id", "plate_frame_id")]
     assert len(frames) == len(set(frames)) == 10
+
+
+def test_the_one_process_hand_gives_each_finger_of_its_command_line_its_frames() -> None:
+    import yaml
+
+    node = ET.parse(ROOT / "launch" / "hand_one_process.launch.xml").getroot().find("node")
+    assert node is not None and node.get("exec") == "fingertip_hand"
+    fingers = (node.get("args") or "").split()
+    sections = yaml.safe_load((ROOT / "config" / "hand.yaml").read_text())
+    assert len(fingers) == 5 and {f"/{f}/fingertip_node" for f in fingers} <= set(sections)
+    own = [sections[f"/{f}/fingertip_node"]["ros__parameters"] for f in fingers]
+    frames = [p[k] for p in own for k in ("frame_id", "plate_frame_id")]
+    assert len(frames) == len(set(frames)) == 10

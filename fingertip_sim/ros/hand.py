@@ -1,0 +1,169 @@
+# rclpy's public API is only partly annotated; its untyped calls are fine here.
+# mypy: disable-error-code="no-untyped-call"
+"""``fingertip_hand``: several fingertips in one process, stepped in turn by one physics thread.
+
+``ros2 run fingertip_sim fingertip_hand NS [NS ...] [--ros-args ...]`` hosts one ``FingertipNode`` named
+``fingertip_node`` in each namespace ``/NS``: every finger has the topics, services, parameters, frames and
+recording a ``fingertip_node`` process started with ``-r __ns:=/NS`` has. ``-p`` on the command line sets a
+parameter of every finger; a ``--params-file`` keyed by a finger's full name (``/NS/fingertip_node:``) sets
+that finger's (``config/hand.yaml``).
+
+Why one process: five node processes at 1 kHz each wake a thousand times a second on two cores, and each
+wake-up queues behind the others' (bench/HAND.md); here one thread wakes once a period and steps every
+finger in namespace order, so the fingers' steps cost what their models and messages cost, no more
+scheduling. What the fingers share, and so must agree on: the pacer (``rate`` and ``real_time_factor``,
+both read-only, equal for every finger or the process refuses to start naming them; ``start_wait`` is the
+longest of theirs, the loop starting once every finger's ``~/wrench`` has a subscriber), the stamp origin
+(step ``k`` carries the same stamp on every finger) and the overrun count (each finger's ``/diagnostics``
+reports the hand's). One executor serves every finger's services and parameters. Each finger keeps its
+own model, stage, commands, recording, CI ``duration`` and exit status: the process ends once every finger
+has ended, with the first finger's non-zero status (namespace order), or 3 at once if the loop crashed.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+from rclpy.task import Future
+from rclpy.utilities import remove_ros_args
+from rclpy.validate_namespace import validate_namespace
+
+from fingertip_sim.model.params import ConfigError
+from fingertip_sim.ros.entry import serve
+from fingertip_sim.ros.node import EXIT_CRASH, EXIT_OK, FingertipNode, tighten_timer_slack
+from fingertip_sim.sim.pacing import Pacer
+
+USAGE = "usage: fingertip_hand NAMESPACE [NAMESPACE ...] [--ros-args ...]  (e.g. fingertip_hand thumb index)"
+
+
+def finger_namespaces(argv: list[str]) -> list[str]:
+    """The fingers' namespaces from the command line (ROS arguments left out), each absolute; ConfigError names a
+    missing, invalid or repeated one."""
+    names = remove_ros_args(args=argv)[1:]
+    if not names:
+        raise ConfigError(f"no finger namespaces given; {USAGE}")
+    namespaces: list[str] = []
+    for name in names:
+        ns = name if name.startswith("/") else "/" + name
+        try:
+            validate_namespace(ns)
+        except Exception as e:  # InvalidNamespaceException: its text says which rule the name breaks
+            why = str(e).splitlines()[0]  # its next lines point at the character in question
+            raise ConfigError(f"finger namespace {name!r} is not a valid ROS namespace: {why}") from None
+        if ns in namespaces:
+            raise ConfigError(f"finger namespace {ns!r} is given twice")
+        namespaces.append(ns)
+    return namespaces
+
+
+class Hand:
+    """The fingertips of one process and the thread that steps them; to ``fingertip_sim.ros.entry`` one host
+    like a single node (``start``, ``stop``, ``finished``)."""
+
+    def __init__(self, namespaces: list[str]) -> None:
+        self.fingers: list[FingertipNode] = []
+        try:
+            for ns in namespaces:
+                self.fingers.append(FingertipNode(namespace=ns))
+            self._check_fingers()
+        except BaseException:
+            for finger in self.fingers:
+                finger.destroy_node()
+            raise
+        first = self.fingers[0].node_config
+        self._pacer = Pacer(self.fingers[0]._period_ns, first.real_time_factor)
+        self._start_wait_s = max(f.node_config.start_wait for f in self.fingers)
+        self.finished: Future = Future()
+        self._thread = threading.Thread(target=self._run, name="fingertip-hand", daemon=True)
+        for finger in self.fingers:
+            finger.attach_loop(self._thread, self._pacer)
+            finger.finished.add_done_callback(self._on_finger_done)
+        self.fingers[0].get_logger().info(
+            f"fingertip_hand: {len(self.fingers)} fingers ({', '.join(self.names)}) stepped by one thread at "
+            f"{first.rate} Hz"
+        )
+
+    @property
+    def names(self) -> list[str]:
+        return [f.get_fully_qualified_name() for f in self.fingers]
+
+    @property
+    def ros_nodes(self) -> list[FingertipNode]:
+        return list(self.fingers)
+
+    def _check_fingers(self) -> None:
+        names = self.names
+        for name in names:
+            if names.count(name) > 1:  # a global -r __ns:= or __node:= remap renames every finger alike
+                raise ConfigError(f"two fingers are both named {name!r}: leave __ns and __node remaps off the "
+                                  f"command line of fingertip_hand (the namespaces name the fingers)")
+        for key, unit in (("rate", "Hz"), ("real_time_factor", "")):
+            values = {f.get_fully_qualified_name(): getattr(f.node_config, key) for f in self.fingers}
+            if len(set(values.values())) > 1:
+                listed = ", ".join(f"{n} {v:g}{' ' + unit if unit else ''}" for n, v in values.items())
+                raise ConfigError(f"every finger of a hand steps on one clock, so {key} must be equal: {listed}")
+
+    def start(self) -> None:
+        for finger in self.fingers:
+            finger.start()
+        self._thread.start()
+
+    def stop(self, join_timeout: float = 2.0, close_timeout: float | None = None) -> None:
+        """Stop stepping and finalise every finger's recording (``close_timeout`` shared among them)."""
+        for finger in self.fingers:
+            finger.request_stop()
+        if self._thread.is_alive():
+            self._thread.join(timeout=join_timeout)
+        share = None if close_timeout is None else close_timeout / len(self.fingers)
+        for finger in self.fingers:
+            finger.stop(join_timeout=0.0, close_timeout=share)
+
+    def failed_ci_recording(self) -> str:
+        for finger in self.fingers:
+            if why := finger.failed_ci_recording():
+                return f"{finger.get_fully_qualified_name()}: {why}"
+        return ""
+
+    def destroy_node(self) -> None:
+        for finger in self.fingers:
+            finger.destroy_node()
+
+    def _on_finger_done(self, _future: Future) -> None:
+        if self.finished.done() or not all(f.finished.done() for f in self.fingers):
+            return
+        codes = [int(f.finished.result() or 0) for f in self.fingers]
+        self.finished.set_result(next((c for c in codes if c != EXIT_OK), EXIT_OK))
+
+    def _run(self) -> None:
+        tighten_timer_slack()
+        until = time.monotonic_ns() + round(self._start_wait_s * 1e9)
+        live = [f for f in self.fingers if not f.finished.done()]  # a CI run can end before its first step
+        if not all(f.wait_for_listener(until) for f in live):
+            return
+        self._pacer.start()
+        t0 = time.time_ns()
+        for finger in live:
+            finger.begin(t0)
+        pacer = self._pacer
+        while live:
+            ended = []
+            for finger in live:
+                try:
+                    if not finger.step_once():
+                        ended.append(finger)
+                except Exception as e:  # one finger's crash is the process's, as a single node's is
+                    finger.crashed(e)
+                    if not self.finished.done() and finger.context.ok():
+                        self.finished.set_result(EXIT_CRASH)
+                    return
+            if ended:
+                live = [f for f in live if f not in ended]
+            pacer.wait()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run fingertip_sim fingertip_hand``; returns the process exit status."""
+    argv = sys.argv if args is None else args
+    return serve(argv, lambda: Hand(finger_namespaces(argv)), name="fingertip_hand")

@@ -1,0 +1,140 @@
+"""``fingertip_hand``: several fingertips in one process, each behind a single node's interface in its namespace.
+
+The hand runs as a separate process (``lib/fingertip_sim/fingertip_hand``, as ``ros2 run`` finds it), talked
+to over ROS from this one.
+"""
+
+# rclpy's public API is only partly annotated.
+# mypy: disable-error-code="no-untyped-call"
+from __future__ import annotations
+
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from rclpy.qos import qos_profile_sensor_data
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+from fingertip_sim.ros.demo import node_executable
+
+E2E_TIER = "bundle"  # as conftest.E2E_TIER
+START_TIMEOUT = 180.0  # s, as conftest's: a cold numba cache compiles every kernel first
+Ros = Any  # conftest.Ros
+NodeProcess = Any  # conftest.NodeProcess
+
+FINGERS = ("/hand/a", "/hand/b")
+PARAMS = """\
+/**:
+  ros__parameters:
+    wrench_rate: 250
+/hand/a/fingertip_node:
+  ros__parameters: {frame_id: a_loadcell}
+/hand/b/fingertip_node:
+  ros__parameters: {frame_id: b_loadcell}
+"""
+
+
+def _stamp(msg: WrenchStamped) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+@pytest.fixture(scope="module")
+def hand(ros: Ros, tmp_path_factory: pytest.TempPathFactory, start_module_node: Callable[..., Any]) -> NodeProcess:
+    log_dir = tmp_path_factory.mktemp("hand")
+    params_file = log_dir / "hand.yaml"
+    params_file.write_text(PARAMS)
+    # name: the first finger's, whose /<name>/wrench wait_for_first_wrench reads
+    proc = start_module_node({"model.tier": E2E_TIER}, log_dir, name="hand/a/fingertip_node", params_file=params_file,
+                             command=[node_executable("fingertip_hand"), *FINGERS])
+    proc.wait_for_first_wrench(ros)
+    return proc
+
+
+def test_each_finger_has_its_own_topics_frames_and_one_clock(hand: NodeProcess, ros: Ros) -> None:
+    wrenches = {ns: ros.collect(WrenchStamped, f"{ns}/fingertip_node/wrench", qos_profile_sensor_data)
+                for ns in FINGERS}
+    try:
+        for c in wrenches.values():
+            c.wait_for(lambda m: len(m) >= 20, timeout=30.0)
+        got = {ns: [m for _, m in c.items] for ns, c in wrenches.items()}
+        assert {m.header.frame_id for m in got["/hand/a"]} == {"a_loadcell"}  # its own section of the file
+        assert {m.header.frame_id for m in got["/hand/b"]} == {"b_loadcell"}
+        # one thread, one stamp origin: the stamps both fingers published coincide
+        common = {_stamp(m) for m in got["/hand/a"]} & {_stamp(m) for m in got["/hand/b"]}
+        assert len(common) >= 10  # stamps t0 + k dt: with two origins none would coincide
+    finally:
+        for c in wrenches.values():
+            c.close()
+
+
+def test_a_command_and_a_service_reach_one_finger_only(hand: NodeProcess, ros: Ros) -> None:
+    depth = ros.node.create_publisher(Float64, "/hand/b/fingertip_node/cmd/depth", 10)
+    wrenches = {ns: ros.collect(WrenchStamped, f"{ns}/fingertip_node/wrench", qos_profile_sensor_data)
+                for ns in FINGERS}
+    try:
+        end = time.monotonic() + 30.0
+        while depth.get_subscription_count() == 0:  # discovered, so the command is not published to no one
+            assert time.monotonic() < end, "finger b never subscribed to its depth command"
+            time.sleep(0.02)
+        depth.publish(Float64(data=1.0e-3))
+        pressed = wrenches["/hand/b"].wait_for(lambda m: bool(m) and m[-1].wrench.force.z > 0.1, timeout=30.0)
+        assert pressed[-1].wrench.force.z > 0.1  # Fz > 0 while pressed
+        assert max(abs(m.wrench.force.z) for _, m in wrenches["/hand/a"].items) < 0.05  # a: loadcell noise only
+        reply = ros.call(Trigger, "/hand/b/fingertip_node/reset", Trigger.Request())
+        assert reply.success, reply.message
+        wrenches["/hand/b"].wait_for(lambda m: bool(m) and abs(m[-1].wrench.force.z) < 0.05, timeout=30.0)
+    finally:
+        ros.node.destroy_publisher(depth)
+        for c in wrenches.values():
+            c.close()
+
+
+def test_a_signal_ends_the_hand_with_status_0(hand: NodeProcess) -> None:
+    """After the tests above (file order): they ran against the running hand."""
+    assert hand.stop() == 0, hand.log()
+    assert hand.log().count("fingertip_hand: SIGINT, shutting down") == 1
+
+
+def _run(args: list[str], tmp_path: Path, timeout: float = START_TIMEOUT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([node_executable("fingertip_hand"), *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=tmp_path)
+
+
+def test_a_ci_run_of_a_hand_ends_when_every_finger_has_ended(tmp_path: Path) -> None:
+    params = tmp_path / "p.yaml"
+    params.write_text("/x/fingertip_node:\n  ros__parameters: {duration: 0.3}\n"
+                      "/y/fingertip_node:\n  ros__parameters: {duration: 0.6}\n")
+    done = _run(["x", "y", "--ros-args", "--params-file", str(params), "-p", "start_wait:=0.0",
+                 "-p", f"model.tier:={E2E_TIER}", "-p", "real_time_factor:=0.0"], tmp_path)
+    assert done.returncode == 0, done.stderr + done.stdout
+    out = done.stdout + done.stderr
+    assert "done: 300 steps" in out and "done: 600 steps" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "reason"),
+    [
+        ([], "no finger namespaces given"),
+        (["a", "a"], "finger namespace '/a' is given twice"),
+        (["a", "9b"], "finger namespace '9b' is not a valid ROS namespace"),
+        (["a", "b", "--ros-args", "-r", "__ns:=/x"], "two fingers are both named '/x/fingertip_node'"),
+    ],
+    ids=["none", "twice", "invalid", "renamed-alike"],
+)
+def test_a_bad_hand_exits_2_naming_it(tmp_path: Path, args: list[str], reason: str) -> None:
+    done = _run(args, tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert reason in done.stderr
+
+
+def test_fingers_on_different_rates_are_refused_naming_both(tmp_path: Path) -> None:
+    params = tmp_path / "p.yaml"
+    params.write_text("/a/fingertip_node:\n  ros__parameters: {rate: 500, wrench_rate: 500}\n")
+    done = _run(["a", "b", "--ros-args", "--params-file", str(params)], tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "rate must be equal: /a/fingertip_node 500 Hz, /b/fingertip_node 1000 Hz" in done.stderr
