@@ -8,7 +8,8 @@ only in load mode. Position [m or rad], velocity [m/s or rad/s] and effort: on t
 torque the contact puts on that axis (plate on fingertip, ``ContactState``: Fz, Fx, Fy, Tz about the
 fingertip's axis, and the moment about the loadcell origin's y axis for the roll), on the plate's the
 commanded load. Published on wrench steps, at most every ``1 / joint_state_rate`` of simulated time and
-stamped like the wrench; written to a running recording.
+stamped like the wrench, while it has a subscriber (as serialised bytes, ``fingertip_sim.ros.wire``) or a
+recording runs (written to it).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from fingertip_sim.model.state import ContactState
+from fingertip_sim.ros.wire import JointStateWire
 from fingertip_sim.sim.pipeline import in_loadcell_axes
 from fingertip_sim.sim.stage import StageState
 
@@ -49,6 +51,7 @@ class JointStatePublisher:
         self.publisher = node.create_publisher(JointState, TOPIC, QoSProfile(depth=10))
         self._topic = node.resolve_topic_name(TOPIC)
         self._next_ns = 0
+        self._wire = JointStateWire(JOINT_NAMES)
 
     def due(self, sim_ns: int) -> bool:
         """Whether joint states are due at this wrench step (``publish`` then sends them)."""
@@ -61,12 +64,17 @@ class JointStatePublisher:
         self._next_ns += period
         if self._next_ns <= sim_ns:  # a rate change or a long gap: the next one a period from now, no burst
             self._next_ns = sim_ns + period
+        if recorder is None:
+            if self.publisher.get_subscription_count() == 0:
+                return  # keeps no sample for a later subscriber: building one for no one costs ~10 us
+            # bytes: rclpy's conversion checks every element of a message's arrays as it is set
+            self.publisher.publish(self._wire.pack(*divmod(stamp_ns, 1_000_000_000), *joint_values(stage, contact)))
+            return
         msg = JointState(name=list(JOINT_NAMES))
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         msg.position, msg.velocity, msg.effort = joint_values(stage, contact)
         self.publisher.publish(msg)
-        if recorder is not None:
-            recorder.write(self._topic, msg, stamp_ns)
+        recorder.write(self._topic, msg, stamp_ns)
 
     def reset(self) -> None:
         self._next_ns = 0

@@ -369,21 +369,23 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         intake = self._intake
         for kind, sub in self._cmd_live if topics is None else topics:
             msg_type, parts = sub.msg_type, _COMMAND_PARTS.get(kind)
-            with sub.handle:
-                for _ in range(COMMAND_TAKE_LIMIT):
-                    taken = sub.handle.take_message(msg_type, False)
-                    if taken is None:
-                        break
-                    msg, info = taken
-                    # the middleware's receive and the publisher's send time (system clock; 0 if not provided)
-                    arrival = int(info.get("received_timestamp") or 0) or time.time_ns()
-                    publish = int(info.get("source_timestamp") or 0) or arrival
-                    if parts is None:
-                        error = intake.offer(kind, msg.data, arrival, publish)
-                    else:
-                        error = intake.offer_parts(kind, parts(msg), arrival, publish)
-                    if error is not None:
-                        self._warn_rejected(kind, error)
+            # without `with sub.handle` (its use count costs 3x the take): only this thread takes from these
+            # subscriptions, and the node is destroyed only after it has stopped
+            take = sub.handle.take_message
+            for _ in range(COMMAND_TAKE_LIMIT):
+                taken = take(msg_type, False)
+                if taken is None:
+                    break
+                msg, info = taken
+                # the middleware's receive and the publisher's send time (system clock; 0 if not provided)
+                arrival = int(info.get("received_timestamp") or 0) or time.time_ns()
+                publish = int(info.get("source_timestamp") or 0) or arrival
+                if parts is None:
+                    error = intake.offer(kind, msg.data, arrival, publish)
+                else:
+                    error = intake.offer_parts(kind, parts(msg), arrival, publish)
+                if error is not None:
+                    self._warn_rejected(kind, error)
 
     def _apply_commands(self, sim_ns: int) -> None:
         applied_wall_ns = time.time_ns()

@@ -1,4 +1,4 @@
-"""The node's per-step messages as the bytes the middleware sends (``~/wrench``, ``~/contact/stick_ratio``, phase).
+"""The node's messages as the bytes the middleware sends (``~/wrench``, the slip signals, TF, joints, the cloud).
 
 ``Publisher.publish`` of a message object converts it field by field into a C struct and serialises it, most of
 a WrenchStamped's publish (bench/NODE_OVERHEAD.md); ``Publisher.publish`` of ``bytes`` sends a serialised
@@ -93,6 +93,34 @@ class _Layout:
         self.fmt.append(f"{len(raw)}s")
         self.pos += len(raw)
         return raw
+
+
+class JointStateWire:
+    """sensor_msgs/JointState of fixed joint ``names``, no frame id: ``pack(sec, nanosec, position, velocity,
+    effort)`` with one value per joint in each."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.names = names
+        layout = _Layout()
+        layout.add("i", 4)  # stamp
+        layout.add("I", 4)
+        frame = layout.text("")
+        layout.add("I", 4)  # the names' count
+        texts = [layout.text(name) for name in names]
+        n = len(names)
+        for _ in range(3):  # position, velocity, effort
+            layout.add("I", 4)
+            layout.add("d", 8, n)
+        self._struct = struct.Struct("<4s" + "".join(layout.fmt))
+        self._head: list[object] = [len(frame), frame, n]
+        for text in texts:
+            self._head += [len(text), text]
+        self._n = n
+
+    def pack(self, sec: int, nanosec: int, position: list[float], velocity: list[float],
+             effort: list[float]) -> bytes:
+        n = self._n
+        return self._struct.pack(ENCAPSULATION, sec, nanosec, *self._head, n, *position, n, *velocity, n, *effort)
 
 
 class PointCloud2Wire:

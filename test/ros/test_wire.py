@@ -92,3 +92,21 @@ def test_point_cloud2(frame_id: str, n: int) -> None:
     ours = PointCloud2Wire(frame_id, CLOUD_FIELDS).pack(1_766_000_001, 5_000_000, n, pts.tobytes())
     assert len(ours) == len(serialize_message(msg))
     assert deserialize_message(ours, PointCloud2) == msg
+
+
+@pytest.mark.parametrize("names", [("stage_depth", "stage_x", "plate_yaw"), ("a",), ("", "ab", "abc", "abcd")])
+def test_joint_state(names: tuple[str, ...]) -> None:
+    from sensor_msgs.msg import JointState
+
+    from fingertip_sim.ros.wire import JointStateWire
+
+    n = len(names)
+    position, velocity, effort = list(VALUES[:n]), list(VALUES[1:n + 1]), list(VALUES[2:n + 2])
+    msg = JointState(name=list(names), position=position, velocity=velocity, effort=effort)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1_766_000_001, 123
+    ours = JointStateWire(names).pack(1_766_000_001, 123, position, velocity, effort)
+    assert len(ours) == len(serialize_message(msg))
+    got = deserialize_message(ours, JointState)
+    assert got.header == msg.header and list(got.name) == list(names)
+    for a, b in ((got.position, position), (got.velocity, velocity), (got.effort, effort)):
+        assert [x == y or (math.isnan(x) and math.isnan(y)) for x, y in zip(a, b, strict=True)] == [True] * n
