@@ -48,6 +48,7 @@ class DiagnosticsReport(RecordingControl):
     _profile: StepProfile
     _intake: CommandIntake
     _scene: Scene | None
+    thread_priority: int
 
     if TYPE_CHECKING:  # FingertipNode's
 
@@ -90,6 +91,7 @@ class DiagnosticsReport(RecordingControl):
             "sim_time_s": f"{self._sim_ns * 1e-9:.6f}",
             "steps": str(self._steps),
             "rate_hz": str(self.node_config.rate),
+            "thread_priority": str(self.thread_priority),
             "loop_rate_hz": f"{loop_rate:.1f}",
             "achieved_rtf": f"{rtf:.4f}",
             "real_time_factor": f"{pacer.factor:g}",

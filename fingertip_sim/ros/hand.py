@@ -8,16 +8,17 @@ recording a ``fingertip_node`` process started with ``-r __ns:=/NS`` has. ``-p``
 parameter of every finger; a ``--params-file`` keyed by a finger's full name (``/NS/fingertip_node:``) sets
 that finger's (``config/hand.yaml``).
 
-Why one process: five node processes at 1 kHz each wake a thousand times a second on two cores, and each
-wake-up queues behind the others' (bench/HAND.md); here one thread wakes once a period and steps every
-finger in namespace order, so the fingers' steps cost what their models and messages cost, no more
-scheduling. What the fingers share, and so must agree on: the pacer (``rate`` and ``real_time_factor``,
-both read-only, equal for every finger or the process refuses to start naming them; ``start_wait`` is the
-longest of theirs, the loop starting once every finger's ``~/wrench`` has a subscriber), the stamp origin
-(step ``k`` carries the same stamp on every finger) and the overrun count (each finger's ``/diagnostics``
-reports the hand's). One executor serves every finger's services and parameters. Each finger keeps its
-own model, stage, commands, recording, CI ``duration`` and exit status: the process ends once every finger
-has ended, with the first finger's non-zero status (namespace order), or 3 at once if the loop crashed.
+Why one process: five node processes at 1 kHz each wake a thousand times a second on two cores, and each wake-
+up queues behind the others' (bench/HAND.md); here one thread wakes once a period and steps every finger in
+namespace order, so the fingers' steps cost what their models and messages cost, no more scheduling. What the
+fingers share, and so must agree on: the thread (``thread_priority``) and the pacer (``rate`` and
+``real_time_factor``; all three read-only and equal for every finger, or the process refuses to start naming
+them; ``start_wait`` is the longest of theirs, the loop starting once every finger's ``~/wrench`` has a
+subscriber), the stamp origin (step ``k`` carries the same stamp on every finger) and the overrun count (each
+finger's ``/diagnostics`` reports the hand's). One executor serves every finger's services and parameters.
+Each finger keeps its own model, stage, commands, recording, CI ``duration`` and exit status: the process ends
+once every finger has ended, with the first finger's non-zero status (namespace order), or 3 at once if the
+loop crashed.
 """
 
 from __future__ import annotations
@@ -99,7 +100,7 @@ class Hand:
             if names.count(name) > 1:  # a global -r __ns:= or __node:= remap renames every finger alike
                 raise ConfigError(f"two fingers are both named {name!r}: leave __ns and __node remaps off the "
                                   f"command line of fingertip_hand (the namespaces name the fingers)")
-        for key, unit in (("rate", "Hz"), ("real_time_factor", "")):
+        for key, unit in (("rate", "Hz"), ("real_time_factor", ""), ("thread_priority", "")):
             values = {f.get_fully_qualified_name(): getattr(f.node_config, key) for f in self.fingers}
             if len(set(values.values())) > 1:
                 listed = ", ".join(f"{n} {v:g}{' ' + unit if unit else ''}" for n, v in values.items())
@@ -138,6 +139,9 @@ class Hand:
 
     def _run(self) -> None:
         tighten_timer_slack()
+        priority = self.fingers[0].raise_priority()  # one thread: the fingers' common thread_priority
+        for finger in self.fingers[1:]:
+            finger.thread_priority = priority
         until = time.monotonic_ns() + round(self._start_wait_s * 1e9)
         live = [f for f in self.fingers if not f.finished.done()]  # a CI run can end before its first step
         if not all(f.wait_for_listener(until) for f in live):

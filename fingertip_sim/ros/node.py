@@ -85,7 +85,7 @@ from fingertip_sim.ros.recording_control import RecordingControl
 from fingertip_sim.ros.step_profile import StepProfile
 from fingertip_sim.ros.wire import PointCloud2Wire, WrenchStampedWire, float32_wire, uint8_wire
 from fingertip_sim.sim.command_intake import TOPIC_KINDS, CommandIntake
-from fingertip_sim.sim.pacing import Pacer
+from fingertip_sim.sim.pacing import Pacer, raise_thread_priority
 from fingertip_sim.sim.pipeline import (
     CLOUD_FIELDS,
     PARAMETERS,
@@ -168,6 +168,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self.finished: Future = Future()
         self._thread = threading.Thread(target=self._run, name="fingertip-physics", daemon=True)
         self._own_loop = True  # False in a hand: its thread steps this node (attach_loop)
+        self.thread_priority = 0  # the physics thread's SCHED_FIFO priority once it runs (raise_priority)
 
         # state shared with diagnostics (written by the physics thread only)
         self._steps = 0
@@ -439,6 +440,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
 
     def _run(self) -> None:
         tighten_timer_slack()
+        self.raise_priority()
         try:
             if not self.wait_for_listener(time.monotonic_ns() + round(self.node_config.start_wait * 1e9)):
                 return
@@ -451,6 +453,24 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             self.crashed(e)
 
     # --------------------------------------------------- the loop's parts, also run by a hand (fingertip_sim.ros.hand)
+    def raise_priority(self) -> int:
+        """Put the calling (physics) thread under SCHED_FIFO at ``thread_priority`` if it is set and the loop is
+        paced; the priority it runs at (0: the normal scheduler), also in ``/diagnostics``."""
+        wanted = self.node_config.thread_priority
+        if wanted and not self._pacer.paced:
+            self.get_logger().warning(
+                f"thread_priority = {wanted} is not applied at real_time_factor 0: a loop that never waits would "
+                f"hold a core from every other process"
+            )
+            wanted = 0
+        if why := raise_thread_priority(wanted):
+            self.get_logger().warning(f"thread_priority = {wanted}: {why}; the physics thread keeps normal priority")
+            wanted = 0
+        elif wanted:
+            self.get_logger().info(f"physics thread under SCHED_FIFO at priority {wanted}")
+        self.thread_priority = wanted
+        return wanted
+
     def crashed(self, error: Exception) -> None:
         """The physics loop died with ``error``: say so and end with EXIT_CRASH (unless rclpy is shutting down)."""
         if not self.context.ok():

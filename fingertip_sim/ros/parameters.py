@@ -57,6 +57,11 @@ class NodeConfig:
         1.0, unit="", description="simulated time per wall time: 1 real time, 0.5 half speed, 0 as fast as the model "
         "allows; off 1 the node publishes /clock", low=0.0, high=MAX_FACTOR,
     )
+    thread_priority: int = spec(
+        0, unit="", description="SCHED_FIFO priority of the physics thread (Linux; needs CAP_SYS_NICE or an rtprio "
+        "limit, refused with a warning otherwise; not at real_time_factor 0); 0: the normal scheduler",
+        low=0, high=99,
+    )
     publish_clock: bool = spec(
         False, unit="", description="publish /clock (simulated time) at real_time_factor 1 too (always published "
         "at any other factor)",
@@ -92,7 +97,8 @@ class NodeConfig:
 
 # parameters that only take effect at start-up
 READ_ONLY = frozenset(
-    {"rate", "wrench_rate", "scenario", "duration", "start_wait", "real_time_factor", "publish_clock"}
+    {"rate", "wrench_rate", "scenario", "duration", "start_wait", "real_time_factor", "publish_clock",
+     "thread_priority"}
 )
 RENAMED = {"record_path": "record.path"}
 

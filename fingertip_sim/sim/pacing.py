@@ -19,6 +19,7 @@ Deadlines are computed from the anchor, not accumulated, so a non-integer ``peri
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 
@@ -107,3 +108,19 @@ class Pacer:
                 self._anchor_ns, self._k = now, 0
         else:
             self._sleep((deadline - now) * 1e-9)
+
+
+def raise_thread_priority(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO at ``priority`` (1-99), so that it preempts ordinary processes when
+    its sleep ends; "" when done, else why not (no permission, not Linux). 0 leaves the thread as it is."""
+    if priority <= 0:
+        return ""
+    if not hasattr(os, "sched_setscheduler"):
+        return "SCHED_FIFO is not available on this system"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: this thread (Linux: a task each)
+    except PermissionError:
+        return "not permitted: it needs CAP_SYS_NICE or an rtprio limit (ulimit -r) of at least the priority"
+    except OSError as e:
+        return f"refused by the system: {e}"
+    return ""

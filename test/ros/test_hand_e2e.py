@@ -110,10 +110,12 @@ def test_a_ci_run_of_a_hand_ends_when_every_finger_has_ended(tmp_path: Path) -> 
     params.write_text("/x/fingertip_node:\n  ros__parameters: {duration: 0.3}\n"
                       "/y/fingertip_node:\n  ros__parameters: {duration: 0.6}\n")
     done = _run(["x", "y", "--ros-args", "--params-file", str(params), "-p", "start_wait:=0.0",
-                 "-p", f"model.tier:={E2E_TIER}", "-p", "real_time_factor:=0.0"], tmp_path)
+                 "-p", f"model.tier:={E2E_TIER}", "-p", "real_time_factor:=0.0", "-p", "thread_priority:=3"], tmp_path)
     assert done.returncode == 0, done.stderr + done.stdout
     out = done.stdout + done.stderr
     assert "done: 300 steps" in out and "done: 600 steps" in out
+    # a loop that never waits keeps normal priority, and says so once for the hand's one thread
+    assert out.count("thread_priority = 3 is not applied at real_time_factor 0") == 1
 
 
 @pytest.mark.parametrize(

@@ -272,9 +272,15 @@ def test_parameter_changes_are_validated(ros: Ros, drive: Driver) -> None:
     assert len(f) > 50 and np.all(np.isfinite(f))
 
 
+def _at_depth(depth: float) -> Callable[[dict[str, str]], bool]:
+    return lambda v: abs(float(v["stage_depth_m"]) - depth) < 1e-9
+
+
 def test_tare_and_reset(ros: Ros, drive: Driver) -> None:
     drive.reset()
     drive.command("depth", 1.0e-3)
+    # the stage there before the tare, however late this process hears the wrenches (a loaded run tared mid-press)
+    drive.diagnostics(time.monotonic(), until=_at_depth(1.0e-3))
     drive.wait_sim(0.3)
     pressed = drive.forces(0.2)[:, 2].mean()
     resp = ros.call(Trigger, f"{NS}/tare", Trigger.Request())
@@ -283,6 +289,7 @@ def test_tare_and_reset(ros: Ros, drive: Driver) -> None:
     drive.reset()  # back to depth 0, tare cleared
     assert abs(drive.forces(0.2)[:, 2].mean()) < 0.05
     drive.command("depth", 1.0e-3)
+    drive.diagnostics(time.monotonic(), until=_at_depth(1.0e-3))
     drive.wait_sim(0.3)
     assert drive.forces(0.2)[:, 2].mean() == pytest.approx(pressed, abs=0.05)
     drive.reset()

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+import os
 
 import pytest
 
-from fingertip_sim.sim.pacing import MAX_FACTOR, Pacer
+from fingertip_sim.sim import pacing
+from fingertip_sim.sim.pacing import MAX_FACTOR, Pacer, raise_thread_priority
 
 PERIOD = 1_000_000  # ns: 1 kHz
 
@@ -98,3 +100,19 @@ def test_a_deliberate_pause_is_neither_an_overrun_nor_a_race() -> None:
     pacer.wait()
     assert pacer.overruns == 0 and pacer.reanchors == 0
     assert clock.sleeps[-1] == 1_000_000  # paced a period on from the pause's end, not raced to catch up
+
+
+def test_thread_priority_asks_for_sched_fifo_and_says_why_not(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[tuple[int, int, int]] = []
+
+    def grant(pid: int, policy: int, param: os.sched_param) -> None:
+        calls.append((pid, policy, param.sched_priority))
+
+    def refuse(pid: int, policy: int, param: os.sched_param) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(pacing.os, "sched_setscheduler", grant, raising=False)
+    assert raise_thread_priority(0) == "" and calls == []  # 0 leaves the thread alone
+    assert raise_thread_priority(40) == "" and calls == [(0, os.SCHED_FIFO, 40)]  # pid 0: the calling thread
+    monkeypatch.setattr(pacing.os, "sched_setscheduler", refuse, raising=False)
+    assert "CAP_SYS_NICE" in raise_thread_priority(40)
