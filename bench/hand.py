@@ -7,7 +7,8 @@ Not a unit test; run it by hand and commit its output (``bench/HAND.md``)::
 For each tier (bundle, then the default surface) and layout it starts ``--fingers`` (5) fingertips at 1 kHz
 physics and wrench rate, namespaced ``/hand/f0`` .. ``/hand/f4``: ``processes``, one ``fingertip_node`` each
 (``-r __ns:=...``, the way ``launch/hand.launch.xml`` separates them), or ``one process``, a ``fingertip_hand``
-hosting them all (fingertip_sim/ros/hand.py); it presses each to 1 mm and slides it back and forth at 5 mm/s.
+hosting them all (fingertip_sim/ros/hand.py), and the same with its thread under SCHED_FIFO
+(``thread_priority``); it presses each to 1 mm and slides it back and forth at 5 mm/s.
 One subscriber process (this one, single-threaded rclpy) takes every ``~/wrench``; each message's
 middleware receive time (``MessageInfo['received_timestamp']``, not this executor's wake-up) gives the
 intervals. Per finger over the window: wrenches received vs due (from the first and last stamp seen), the
@@ -97,7 +98,8 @@ class Hand(Node):
             pubs[kind].publish(Float64(data=value))
 
 
-LAYOUTS = ("processes", "one process")
+PRIORITY = 50  # thread_priority of the third layout
+LAYOUTS = ("processes", "one process", f"one process, thread_priority {PRIORITY}")
 
 
 def measure(tier: str, n: int, seconds: float, layout: str) -> list[dict[str, Any]]:
@@ -106,8 +108,10 @@ def measure(tier: str, n: int, seconds: float, layout: str) -> list[dict[str, An
     hand = Hand(fingers)
     procs = []
     params = {"model.tier": tier, "rate": RATE, "wrench_rate": RATE, "start_wait": 30.0}
+    if layout.endswith(f"thread_priority {PRIORITY}"):
+        params["thread_priority"] = PRIORITY
     try:
-        if layout == "one process":
+        if layout.startswith("one process"):
             command = [node_executable("fingertip_hand"), *(f.ns for f in fingers)]
             procs.append(start_node(params, dict(os.environ), command=command))
         for f in fingers if layout == "processes" else []:
@@ -165,7 +169,8 @@ def main() -> int:
         f"{os.cpu_count()} cores, Python {platform.python_version()}; load average before the run "
         f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1 / 5 / 15 min). {args.fingers} fingertips, either "
         "`fingertip_node` processes (`processes`) or one `fingertip_hand` process stepping every finger on one "
-        f"thread (`one process`), default hemisphere, {RATE} Hz physics and wrench, each in its own namespace, "
+        "thread (`one process`; with `thread_priority` that thread under SCHED_FIFO), default hemisphere, "
+        f"{RATE} Hz physics and wrench, each in its own namespace, "
         "pressed 1 mm and "
         "slid back and forth at 5 mm/s; one subscriber process (this benchmark) takes every wrench, intervals from "
         "the middleware's receive times. Goal (issue 18): each finger >= 99.9 % of its wrenches, p99 interval "

@@ -206,10 +206,13 @@ FINGERPAD = Motion("fingerpad (human_index.yaml)", ROOT / "config" / "human_inde
                    20.0e-3, 0.6, math.radians(30.0))
 
 
-def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHERE) -> RateResult:
+def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHERE, priority: int = 0) -> RateResult:
+    """``priority``: the node's ``thread_priority`` (0: the default, normal scheduling)."""
     probe = Probe((motion.press[0], "velocity") + (("orientation",) if motion.orientation else ()))
     params: dict[str, object] = {"rate": rate, "wrench_rate": rate, "cloud_rate": 100, "start_wait": 10.0}
     params["model.tier"] = tier
+    if priority:
+        params["thread_priority"] = priority
     proc = start_node(params, dict(os.environ), motion.params_file)
     try:
         while not probe.arrivals:
@@ -272,6 +275,9 @@ def main() -> int:
     parser.add_argument("--tiers", nargs="*", default=["bundle", "surface"], help="model.tier values to measure")
     parser.add_argument("--fingerpad-rates", type=int, nargs="*", default=[1000],
                         help="rates for the calibrated fingerpad (bundle tier, the thesis's protocol); none to skip")
+    parser.add_argument("--priority-rates", type=int, nargs="*", default=[2500],
+                        help="rates at which the default tier runs again with --thread-priority; none to skip")
+    parser.add_argument("--thread-priority", type=int, default=50, help="thread_priority of those runs")
     parser.add_argument("--warm-runs", type=int, default=2)
     parser.add_argument("--out", default=None, help="write the Markdown report here")
     add_domain_argument(parser)
@@ -299,13 +305,15 @@ def main() -> int:
         "| longest GC pause (generation) | GC collections g0/g1/g2 |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    runs = [(HEMISPHERE, tier, rate) for tier in args.tiers for rate in args.rates]
-    runs += [(FINGERPAD, "bundle", rate) for rate in args.fingerpad_rates]
-    for motion, tier, rate in runs:
-        r = measure_rate(rate, args.seconds, tier, motion)
+    runs = [(HEMISPHERE, tier, rate, 0) for tier in args.tiers for rate in args.rates]
+    runs += [(HEMISPHERE, cfg.tier, rate, args.thread_priority) for rate in args.priority_rates]
+    runs += [(FINGERPAD, "bundle", rate, 0) for rate in args.fingerpad_rates]
+    for motion, tier, rate, priority in runs:
+        r = measure_rate(rate, args.seconds, tier, motion, priority)
         print(r, flush=True)
+        how = f", `thread_priority:={priority}`" if priority else ""
         lines.append(
-            f"| {motion.label} | `{tier}` | {rate} Hz | {r.seconds:.1f} s | {r.received} | {r.expected} "
+            f"| {motion.label} | `{tier}`{how} | {rate} Hz | {r.seconds:.1f} s | {r.received} | {r.expected} "
             f"| {r.achieved_hz:.1f} Hz | {100 * (r.achieved_hz / rate - 1):+.2f} % | {r.p50_ms:.3f} ms "
             f"| {r.p99_ms:.3f} ms | {r.max_ms:.2f} ms | {r.clouds} | {r.rtf} | {r.overruns} / {r.steps} "
             f"| {r.step_mean_us} / {r.step_max_us} us | {r.n_contact} | {r.gc_pause_ms:.1f} ms ({r.gc_generation}) "
