@@ -20,6 +20,7 @@ from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
+from fingertip_sim.recording import BagReader
 from fingertip_sim.ros.demo import node_executable
 
 E2E_TIER = "bundle"  # as conftest.E2E_TIER
@@ -105,10 +106,11 @@ def _run(args: list[str], tmp_path: Path, timeout: float = START_TIMEOUT) -> sub
                           timeout=timeout, cwd=tmp_path)
 
 
-def test_a_ci_run_of_a_hand_ends_when_every_finger_has_ended(tmp_path: Path) -> None:
+def test_a_ci_run_of_a_hand_ends_when_every_finger_has_ended_each_recorded(tmp_path: Path) -> None:
     params = tmp_path / "p.yaml"
-    params.write_text("/x/fingertip_node:\n  ros__parameters: {duration: 0.3}\n"
-                      "/y/fingertip_node:\n  ros__parameters: {duration: 0.6}\n")
+    params.write_text(f"/x/fingertip_node:\n  ros__parameters: {{duration: 0.3, record.path: {tmp_path / 'x'}}}\n"
+                      f"/y/fingertip_node:\n  ros__parameters: {{duration: 0.6, record.path: {tmp_path / 'y'}}}\n"
+                      "/**:\n  ros__parameters: {record_on_start: true, scenario: press_slide}\n")
     done = _run(["x", "y", "--ros-args", "--params-file", str(params), "-p", "start_wait:=0.0",
                  "-p", f"model.tier:={E2E_TIER}", "-p", "real_time_factor:=0.0", "-p", "thread_priority:=3"], tmp_path)
     assert done.returncode == 0, done.stderr + done.stdout
@@ -116,6 +118,11 @@ def test_a_ci_run_of_a_hand_ends_when_every_finger_has_ended(tmp_path: Path) -> 
     assert "done: 300 steps" in out and "done: 600 steps" in out
     # a loop that never waits keeps normal priority, and says so once for the hand's one thread
     assert out.count("thread_priority = 3 is not applied at real_time_factor 0") == 1
+    for name, seconds in (("x", 0.3), ("y", 0.6)):  # each finger's own bag, its own topics, its own length
+        bag = BagReader(tmp_path / name)
+        assert bag.finalized
+        wrenches = [m for _, m in bag.read_messages([f"/{name}/fingertip_node/wrench"])]
+        assert len(wrenches) == round(seconds * 1000) and max(m.wrench.force.z for m in wrenches) > 0.1
 
 
 @pytest.mark.parametrize(
