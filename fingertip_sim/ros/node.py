@@ -626,7 +626,8 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             listened["clock"] = self._clock_pub is not None and self._clock_pub.get_subscription_count() > 0
             listened["tf"] = any(p.get_subscription_count() > 0 for p in self._frames.publishers)
             listened["joints"] = self._joints.publisher.get_subscription_count() > 0
-        live = [(kind, sub) for kind, sub in self._cmd_subs if sub.get_publisher_count() > 0]
+        # the handle's own count, without `with sub.handle` (4x the call), as in _take_commands
+        live = [(kind, sub) for kind, sub in self._cmd_subs if sub.handle.get_publisher_count() > 0]
         # a publisher that sent and left since the last check: its commands are queued still, take them now
         self._take_commands([t for t in self._cmd_live if t not in live])
         self._cmd_live = live
