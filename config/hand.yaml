@@ -1,14 +1,15 @@
 # Five fingertips in one process, each with its own frames:
 #   ros2 run fingertip_sim fingertip_hand thumb index middle ring little --ros-args --params-file config/hand.yaml
 # (installed as share/fingertip_sim/config/hand.yaml; launch/hand_one_process.launch.xml runs the same). `/**`
-# sets every finger; a finger's own section (its full name) sets it alone. Every finger steps on one clock:
-# rate and real_time_factor must be equal for all (fingertip_hand refuses to start otherwise).
+# sets every finger; a finger's own section (its full name) sets it alone. Every finger steps on one thread
+# and clock: rate, real_time_factor and thread_priority must be equal for all (fingertip_hand refuses to
+# start otherwise).
 /**:
   ros__parameters:
     rate: 1000
     wrench_rate: 1000
     model:
-      tier: bundle             # five bundle fingertips hold 1 kHz on two cores (bench/HAND.md)
+      tier: bundle             # the per-node tier light enough for five at 1 kHz on two cores (bench/HAND.md)
 /thumb/fingertip_node:
   ros__parameters: {frame_id: thumb_loadcell, plate_frame_id: thumb_plate, fingertip_frame_id: thumb_base}
 /index/fingertip_node:

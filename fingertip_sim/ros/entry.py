@@ -107,7 +107,8 @@ def serve(argv: list[str], build: Callable[[], Host], name: str = "fingertip_nod
         # on a signal: stop stepping and finalise a recording within the shutdown's budget (lifecycle)
         finaliser = functools.partial(host.stop, join_timeout=0.1, close_timeout=0.5)
         lifecycle.add_finaliser(finaliser)
-        executor = MultiThreadedExecutor(num_threads=2)
+        # a thread per node and one more: a slow service or model swap of one finger holds up no other
+        executor = MultiThreadedExecutor(num_threads=len(host.ros_nodes) + 1)
         for node in host.ros_nodes:
             executor.add_node(node)
         host.start()

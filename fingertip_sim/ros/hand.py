@@ -8,17 +8,18 @@ recording a ``fingertip_node`` process started with ``-r __ns:=/NS`` has. ``-p``
 parameter of every finger; a ``--params-file`` keyed by a finger's full name (``/NS/fingertip_node:``) sets
 that finger's (``config/hand.yaml``).
 
-Why one process: five node processes at 1 kHz each wake a thousand times a second on two cores, and each wake-
-up queues behind the others' (bench/HAND.md); here one thread wakes once a period and steps every finger in
+Why one process: five node processes at 1 kHz each wake a thousand times a second on two cores, and each wake-up
+queues behind the others' (bench/HAND.md); here one thread wakes once a period and steps every finger in
 namespace order, so the fingers' steps cost what their models and messages cost, no more scheduling. What the
 fingers share, and so must agree on: the thread (``thread_priority``) and the pacer (``rate`` and
-``real_time_factor``; all three read-only and equal for every finger, or the process refuses to start naming
-them; ``start_wait`` is the longest of theirs, the loop starting once every finger's ``~/wrench`` has a
-subscriber), the stamp origin (step ``k`` carries the same stamp on every finger) and the overrun count (each
-finger's ``/diagnostics`` reports the hand's). One executor serves every finger's services and parameters.
-Each finger keeps its own model, stage, commands, recording, CI ``duration`` and exit status: the process ends
-once every finger has ended, with the first finger's non-zero status (namespace order), or 3 at once if the
-loop crashed.
+``real_time_factor``); all three are read-only and must be equal for every finger, and ``duration`` (CI mode)
+set for every finger or none, or the process refuses to start naming them. The loop starts once every finger's
+``~/wrench`` has a subscriber or the longest ``start_wait`` has passed, every finger's ``~/record`` answering
+meanwhile; step ``k`` carries the same stamp on every finger; each finger's ``/diagnostics`` reports the hand's
+overruns, its diagnostics and graph checks on steps of their own (``begin``'s slot). One executor, a thread per
+finger and one more, serves the services and parameters. Each finger keeps its own model, stage, commands,
+recording, CI ``duration`` and exit status: the process ends once every finger has ended, with the first
+finger's non-zero status (namespace order), or 3 at once if the loop crashed.
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ class Hand:
     like a single node (``start``, ``stop``, ``finished``)."""
 
     def __init__(self, namespaces: list[str]) -> None:
+        self._namespaces = namespaces
         self.fingers: list[FingertipNode] = []
         try:
             for ns in namespaces:
@@ -95,16 +97,22 @@ class Hand:
         return list(self.fingers)
 
     def _check_fingers(self) -> None:
-        names = self.names
-        for name in names:
-            if names.count(name) > 1:  # a global -r __ns:= or __node:= remap renames every finger alike
-                raise ConfigError(f"two fingers are both named {name!r}: leave __ns and __node remaps off the "
-                                  f"command line of fingertip_hand (the namespaces name the fingers)")
+        for finger, ns in zip(self.fingers, self._namespaces, strict=True):
+            name = finger.get_fully_qualified_name()
+            if name != f"{ns}/fingertip_node":  # a global __ns or __node remap renames every finger alike
+                raise ConfigError(f"finger {ns!r} runs as {name!r}, not {ns + '/fingertip_node'!r}: leave __ns and "
+                                  f"__node remaps off the command line of fingertip_hand (the namespaces name the "
+                                  f"fingers, and a parameter file's sections name them so)")
         for key, unit in (("rate", "Hz"), ("real_time_factor", ""), ("thread_priority", "")):
             values = {f.get_fully_qualified_name(): getattr(f.node_config, key) for f in self.fingers}
             if len(set(values.values())) > 1:
                 listed = ", ".join(f"{n} {v:g}{' ' + unit if unit else ''}" for n, v in values.items())
                 raise ConfigError(f"every finger of a hand steps on one clock, so {key} must be equal: {listed}")
+        in_ci = {f.get_fully_qualified_name(): f.node_config.duration > 0 for f in self.fingers}
+        if len(set(in_ci.values())) > 1:  # the process would outlive the CI fingers' end, and their status
+            listed = ", ".join(n for n, ci in in_ci.items() if ci)
+            raise ConfigError(f"duration is set for {listed} only: a hand runs in CI mode (duration > 0) with every "
+                              f"finger or with none")
 
     def start(self) -> None:
         for finger in self.fingers:
@@ -112,14 +120,17 @@ class Hand:
         self._thread.start()
 
     def stop(self, join_timeout: float = 2.0, close_timeout: float | None = None) -> None:
-        """Stop stepping and finalise every finger's recording (``close_timeout`` shared among them)."""
+        """Stop stepping and finalise every finger's recording, side by side (each within ``close_timeout``)."""
         for finger in self.fingers:
             finger.request_stop()
         if self._thread.is_alive():
             self._thread.join(timeout=join_timeout)
-        share = None if close_timeout is None else close_timeout / len(self.fingers)
-        for finger in self.fingers:
-            finger.stop(join_timeout=0.0, close_timeout=share)
+        closers = [threading.Thread(target=f.stop, kwargs={"join_timeout": 0.0, "close_timeout": close_timeout},
+                                    name="fingertip-hand-stop", daemon=True) for f in self.fingers]
+        for closer in closers:
+            closer.start()
+        for closer in closers:
+            closer.join()
 
     def failed_ci_recording(self) -> str:
         for finger in self.fingers:
@@ -138,18 +149,38 @@ class Hand:
         self.finished.set_result(next((c for c in codes if c != EXIT_OK), EXIT_OK))
 
     def _run(self) -> None:
+        try:
+            self._loop()
+        except Exception as e:  # outside a finger's step (the wait, the pacer): the process's crash too
+            self._crash(self.fingers[0], e)
+        finally:
+            for finger in self.fingers:
+                finger.request_stop()  # nothing queued for a finger is done once this thread is gone
+
+    def _crash(self, finger: FingertipNode, error: Exception) -> None:
+        if finger.context.ok() and not self.finished.done():
+            self.finished.set_result(EXIT_CRASH)  # first: the finger's own status would complete the hand's
+        finger.crashed(error)
+
+    def _loop(self) -> None:
         tighten_timer_slack()
         priority = self.fingers[0].raise_priority()  # one thread: the fingers' common thread_priority
         for finger in self.fingers[1:]:
             finger.thread_priority = priority
         until = time.monotonic_ns() + round(self._start_wait_s * 1e9)
         live = [f for f in self.fingers if not f.finished.done()]  # a CI run can end before its first step
-        if not all(f.wait_for_listener(until) for f in live):
+        stop = self.fingers[0].stopping
+        while not all(f.has_listener() for f in live) and time.monotonic_ns() < until:
+            for finger in live:
+                finger.serve_before_start()  # every finger's ~/record answers while the loop waits
+            if stop.wait(0.01):
+                return
+        if any(f.stopping.is_set() for f in live):
             return
         self._pacer.start()
         t0 = time.time_ns()
-        for finger in live:
-            finger.begin(t0)
+        for i, finger in enumerate(live):
+            finger.begin(t0, slot=i / len(live))
         pacer = self._pacer
         while live:
             ended = []
@@ -158,13 +189,15 @@ class Hand:
                     if not finger.step_once():
                         ended.append(finger)
                 except Exception as e:  # one finger's crash is the process's, as a single node's is
-                    finger.crashed(e)
-                    if not self.finished.done() and finger.context.ok():
-                        self.finished.set_result(EXIT_CRASH)
+                    self._crash(finger, e)
                     return
             if ended:
                 live = [f for f in live if f not in ended]
             pacer.wait()
+            if priority and pacer.reanchors:
+                self.fingers[0].lower_priority()
+                for finger in self.fingers:
+                    finger.thread_priority = priority = 0
 
 
 def main(args: list[str] | None = None) -> int:

@@ -53,21 +53,22 @@ class JointStatePublisher:
         self._next_ns = 0
         self._wire = JointStateWire(JOINT_NAMES)
 
-    def due(self, sim_ns: int) -> bool:
-        """Whether joint states are due at this wrench step (``publish`` then sends them)."""
-        return sim_ns >= self._next_ns
+    def due(self, sim_ns: int, rate: int, recording: bool) -> bool:
+        """Whether joint states are due at this wrench step (``publish`` then sends them). Unrecorded and unheard
+        they are skipped, its period too: the topic keeps no sample for a later subscriber, and building one for
+        no one costs ~20 us (the stage's state, the message)."""
+        if sim_ns < self._next_ns:
+            return False
+        if not recording and self.publisher.get_subscription_count() == 0:
+            self._schedule(sim_ns, round(1e9 / rate))
+            return False
+        return True
 
     def publish(self, sim_ns: int, stamp_ns: int, rate: int, stage: StageState, contact: ContactState,
                 recorder: Any) -> None:
         """Publish (and record) the joint states of this due step and schedule the next."""
-        period = round(1e9 / rate)
-        self._next_ns += period
-        if self._next_ns <= sim_ns:  # a rate change or a long gap: the next one a period from now, no burst
-            self._next_ns = sim_ns + period
-        if recorder is None:
-            if self.publisher.get_subscription_count() == 0:
-                return  # keeps no sample for a later subscriber: building one for no one costs ~10 us
-            # bytes: rclpy's conversion checks every element of a message's arrays as it is set
+        self._schedule(sim_ns, round(1e9 / rate))
+        if recorder is None:  # bytes: rclpy's conversion checks every element of a message's arrays as it is set
             self.publisher.publish(self._wire.pack(*divmod(stamp_ns, 1_000_000_000), *joint_values(stage, contact)))
             return
         msg = JointState(name=list(JOINT_NAMES))
@@ -75,6 +76,11 @@ class JointStatePublisher:
         msg.position, msg.velocity, msg.effort = joint_values(stage, contact)
         self.publisher.publish(msg)
         recorder.write(self._topic, msg, stamp_ns)
+
+    def _schedule(self, sim_ns: int, period_ns: int) -> None:
+        self._next_ns += period_ns
+        if self._next_ns <= sim_ns:  # a rate change or a long gap: the next one a period from now, no burst
+            self._next_ns = sim_ns + period_ns
 
     def reset(self) -> None:
         self._next_ns = 0

@@ -85,7 +85,7 @@ from fingertip_sim.ros.recording_control import RecordingControl
 from fingertip_sim.ros.step_profile import StepProfile
 from fingertip_sim.ros.wire import PointCloud2Wire, WrenchStampedWire, float32_wire, uint8_wire
 from fingertip_sim.sim.command_intake import TOPIC_KINDS, CommandIntake
-from fingertip_sim.sim.pacing import Pacer, raise_thread_priority
+from fingertip_sim.sim.pacing import Pacer, normal_thread_priority, raise_thread_priority
 from fingertip_sim.sim.pipeline import (
     CLOUD_FIELDS,
     PARAMETERS,
@@ -168,6 +168,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self.finished: Future = Future()
         self._thread = threading.Thread(target=self._run, name="fingertip-physics", daemon=True)
         self._own_loop = True  # False in a hand: its thread steps this node (attach_loop)
+        self._ended = False  # the loop steps this node no more: nothing queued for it would be done
         self.thread_priority = 0  # the physics thread's SCHED_FIFO priority once it runs (raise_priority)
 
         # state shared with diagnostics (written by the physics thread only)
@@ -192,6 +193,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._profile = StepProfile()  # each step's time by phase (fingertip_sim/ros/step_profile.py)
         self._start_collect_ms = 0.0
         # the loop's own state (begin)
+        self._cfg = cfg
         self._duration_ns = 0
         self._diag_window = (0, 0, 0)
         self._diag_on_wall = True
@@ -286,6 +288,11 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         """The ROS nodes of this host, for the executor (fingertip_sim.ros.entry; a hand has several)."""
         return [self]
 
+    @property
+    def stopping(self) -> threading.Event:
+        """Set once the node is asked to stop (``request_stop``, ``stop``, a signal)."""
+        return self._stop
+
     def request_stop(self) -> None:
         """Step no more (the loop ends at its next step); ``stop`` also joins the loop and closes a recording."""
         self._stop.set()
@@ -313,7 +320,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         box: list[Any] = [None]
         entry = (*item, done, box)
         self._queue.append(entry)
-        if not self._thread.is_alive() or not done.wait(timeout):
+        if not self._thread.is_alive() or self._ended or self._stop.is_set() or not done.wait(timeout):
             # the caller reports a failure, so the work must not happen later behind its back
             with contextlib.suppress(ValueError):
                 self._queue.remove(entry)
@@ -371,7 +378,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         for kind, sub in self._cmd_live if topics is None else topics:
             msg_type, parts = sub.msg_type, _COMMAND_PARTS.get(kind)
             # without `with sub.handle` (its use count costs 3x the take): only this thread takes from these
-            # subscriptions, and the node is destroyed only after it has stopped
+            # subscriptions, and a take after a destroy raises (rclpy resets the handle) instead of reading freed memory
             take = sub.handle.take_message
             for _ in range(COMMAND_TAKE_LIMIT):
                 taken = take(msg_type, False)
@@ -439,18 +446,27 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             self._player.reset()
 
     def _run(self) -> None:
-        tighten_timer_slack()
-        self.raise_priority()
         try:
-            if not self.wait_for_listener(time.monotonic_ns() + round(self.node_config.start_wait * 1e9)):
+            tighten_timer_slack()
+            self.raise_priority()
+            until = time.monotonic_ns() + round(self.node_config.start_wait * 1e9)
+            while not self.has_listener() and time.monotonic_ns() < until:
+                self.serve_before_start()
+                if self._stop.wait(0.01):
+                    return
+            if self._stop.is_set():
                 return
             self._pacer.start()
             self.begin(time.time_ns())
             pacer = self._pacer
             while self.step_once():
                 pacer.wait()
+                if self.thread_priority and pacer.reanchors:
+                    self.lower_priority()
         except Exception as e:  # the node must not hang silently when the loop dies
             self.crashed(e)
+        finally:
+            self._ended = True
 
     # --------------------------------------------------- the loop's parts, also run by a hand (fingertip_sim.ros.hand)
     def raise_priority(self) -> int:
@@ -478,6 +494,16 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self.get_logger().fatal(f"physics thread crashed: {type(error).__name__}: {error}")
         self._finish(EXIT_CRASH)
 
+    def lower_priority(self) -> None:
+        """The loop fell more than the pacer's catch-up limit behind under SCHED_FIFO, where it would run without
+        sleeping and hold a core: back to the normal scheduler, said once."""
+        self.get_logger().warning(
+            f"the physics thread fell behind real time under SCHED_FIFO (thread_priority = {self.thread_priority}): "
+            f"back to the normal scheduler, so that it cannot hold a core"
+        )
+        normal_thread_priority()
+        self.thread_priority = 0
+
     def attach_loop(self, thread: threading.Thread, pacer: Pacer) -> None:
         """Let ``thread`` (a hand's, started by its owner) step this node, paced by ``pacer``, instead of the
         node's own thread: services wait on it and ``stop`` joins it. Call before ``start``."""
@@ -485,21 +511,24 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._pacer = pacer
         self._own_loop = False
 
-    def wait_for_listener(self, until_ns: int) -> bool:
-        """Before the first step: wait (monotonic ns) until ``~/wrench`` has a subscriber or ``until_ns``, answering
-        ``~/record`` meanwhile (resets and tares wait for t = 0). False if the node was stopped."""
-        while self._wrench_pub.get_subscription_count() == 0 and time.monotonic_ns() < until_ns:
-            for entry in [e for e in self._queue if e[0] == "record"]:
-                self._queue.remove(entry)
-                self._install_recorder(entry[1], entry[-1])
-                entry[-2].set()
-            if self._stop.wait(0.01):
-                return False
-        return not self._stop.is_set()
+    def has_listener(self) -> bool:
+        """Whether ``~/wrench`` has a subscriber (the loop's first step waits for one, up to ``start_wait``)."""
+        return bool(self._wrench_pub.get_subscription_count() > 0)
 
-    def begin(self, t0_wall_ns: int) -> None:
-        """Anchor the stamps at ``t0_wall_ns`` (wall clock) just after the pacer started: step 0 comes next."""
-        cfg = self.node_config
+    def serve_before_start(self) -> None:
+        """While the loop waits for its first step: answer ``~/record`` (resets and tares wait for t = 0)."""
+        for entry in [e for e in self._queue if e[0] == "record"]:
+            self._queue.remove(entry)
+            self._install_recorder(entry[1], entry[-1])
+            entry[-2].set()
+
+    def begin(self, t0_wall_ns: int, slot: float = 0.0) -> None:
+        """Anchor the stamps at ``t0_wall_ns`` (wall clock) just after the pacer started: step 0 comes next.
+
+        ``slot`` in [0, 1): at 1:1, how far into their periods this node's diagnostics and graph checks fall, so the
+        fingers of a hand spread them over different steps instead of paying them all in one.
+        """
+        cfg = self._cfg = self.node_config
         pacer = self._pacer
         self._t0_wall_ns = t0_wall_ns
         self._duration_ns = round(cfg.duration * 1e9)
@@ -508,15 +537,19 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         # off 1:1 they follow simulated time, what a use_sim_time graph sees, and a bag holds the same number
         self._diag_on_wall = pacer.real_time
         # off 1:1 on the multiples of the diagnostics period, so they fall on output steps (and /clock ticks)
-        self._next_diag = pacer.started_ns if self._diag_on_wall else round(1e9 / cfg.diagnostics_rate)
+        self._next_diag = (pacer.started_ns + round(slot * 1e9 / cfg.diagnostics_rate) if self._diag_on_wall
+                           else round(1e9 / cfg.diagnostics_rate))
         self._check_outputs = not pacer.real_time  # at 1:1 every output is published (a subscriber may come any step)
+        if pacer.real_time:
+            self._next_graph_ns = time.monotonic_ns() + round(slot * COMMAND_CHECK_INTERVAL_NS)
 
     def step_once(self) -> bool:
         """One step: commands, stage -> model -> loadcell, outputs, diagnostics. False once the node is done
         (stopped, or its CI run ended); the caller then steps it no more. The pacer's wait is the caller's."""
         if self._stop.is_set():
+            self._ended = True
             return False
-        cfg = self.node_config
+        cfg = self._cfg  # refreshed where queued changes are applied: a change takes effect at its logged step
         pipe = self._pipe
         profile = self._profile
         marks, pipe_marks, clock_ns = profile.marks, pipe.marks, time.perf_counter_ns
@@ -529,7 +562,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._apply_commands(sim_ns)
         if self._queue:
             self._drain(sim_ns)
-            cfg = self.node_config
+            cfg = self._cfg = self.node_config
         if self._announce_recording:
             self._announce_recording = False
             rec = self._recorder
@@ -555,6 +588,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             if self._duration_ns > 0:
                 self._publish_diagnostics(self._diag_window)
                 self._finish(EXIT_UNHEALTHY)
+                self._ended = True
                 return False
         if pipe.notice:  # force control held at the depth limit short of its set-point
             self.get_logger().warning(pipe.notice, throttle_duration_sec=1.0)
@@ -567,7 +601,8 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             marks[9] = clock_ns()
             rec = self._recorder
             tf_due = (self._listened["tf"] or rec is not None) and self._frames.due(sim_ns)
-            joints_due = (self._listened["joints"] or rec is not None) and self._joints.due(sim_ns)
+            joints_due = (self._listened["joints"] or rec is not None) and self._joints.due(
+                sim_ns, cfg.joint_state_rate, rec is not None)
             if tf_due or joints_due:  # the stage's state only when one of them is due
                 stage_state = pipe.stage.state
                 if tf_due:
@@ -597,6 +632,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
                 f"of wall time (loop alone)"
             )
             self._finish(EXIT_UNHEALTHY if self._health_faults else EXIT_OK)
+            self._ended = True
             return False
 
         marks[13] = now = clock_ns()

@@ -28,6 +28,7 @@ from std_srvs.srv import SetBool
 from fingertip_sim import __version__
 from fingertip_sim.ros.frames import FramePublisher
 from fingertip_sim.ros.joints import JointStatePublisher
+from fingertip_sim.sim.pacing import normal_thread_priority
 
 if TYPE_CHECKING:
     from fingertip_sim.ros.parameters import NodeConfig
@@ -165,7 +166,7 @@ class RecordingControl(Node):
         self._recorder = None
         self._record_error = str(rec.error)
         self.get_logger().error(f"recording stopped: {rec.error}; the simulation goes on")
-        threading.Thread(target=rec.close, name="bag-recorder-close", daemon=True).start()
+        threading.Thread(target=_close_at_normal_priority, args=(rec,), name="bag-recorder-close", daemon=True).start()
 
     def _wait_for_recorder(self, rec: Any) -> bool:
         """Off real time: let the recorder catch up rather than drop (nothing waits on the wall clock); True if
@@ -187,3 +188,10 @@ class RecordingControl(Node):
         if self._startup_recorder is None:
             return self._record_error or "the recording did not start"
         return str(self._startup_recorder.error or "")
+
+
+def _close_at_normal_priority(rec: Any) -> None:
+    """Started from the physics thread, which may run under SCHED_FIFO (``thread_priority``): a close is no
+    real-time work."""
+    normal_thread_priority()
+    rec.close()

@@ -84,6 +84,10 @@ class _Layout:
 
     def add(self, code: str, size: int, count: int = 1) -> None:
         pad = -self.pos % min(size, 8)
+        if count == 0:  # an empty array: aligned as the serialiser aligns it, no element
+            self.fmt.append(f"{pad}x")
+            self.pos += pad
+            return
         self.fmt.append(f"{pad}x{count}{code}" if count > 1 else f"{pad}x{code}")
         self.pos += pad + size * count
 

@@ -18,6 +18,7 @@ Deadlines are computed from the anchor, not accumulated, so a non-integer ``peri
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -124,3 +125,10 @@ def raise_thread_priority(priority: int) -> str:
     except OSError as e:
         return f"refused by the system: {e}"
     return ""
+
+
+def normal_thread_priority() -> None:
+    """Put the calling thread back under the normal scheduler (a thread started by a SCHED_FIFO one inherits it)."""
+    if hasattr(os, "sched_setscheduler"):
+        with contextlib.suppress(OSError):  # lowering is always permitted on Linux
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))

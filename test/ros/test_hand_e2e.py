@@ -15,10 +15,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Float64
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
 from fingertip_sim.recording import BagReader
 from fingertip_sim.ros.demo import node_executable
@@ -131,9 +132,10 @@ def test_a_ci_run_of_a_hand_ends_when_every_finger_has_ended_each_recorded(tmp_p
         ([], "no finger namespaces given"),
         (["a", "a"], "finger namespace '/a' is given twice"),
         (["a", "9b"], "finger namespace '9b' is not a valid ROS namespace"),
-        (["a", "b", "--ros-args", "-r", "__ns:=/x"], "two fingers are both named '/x/fingertip_node'"),
+        (["a", "b", "--ros-args", "-r", "__ns:=/x"], "finger '/a' runs as '/x/fingertip_node'"),
+        (["a", "b", "--ros-args", "-r", "__node:=y"], "finger '/a' runs as '/a/y'"),
     ],
-    ids=["none", "twice", "invalid", "renamed-alike"],
+    ids=["none", "twice", "invalid", "ns-remap", "node-remap"],
 )
 def test_a_bad_hand_exits_2_naming_it(tmp_path: Path, args: list[str], reason: str) -> None:
     done = _run(args, tmp_path)
@@ -141,9 +143,49 @@ def test_a_bad_hand_exits_2_naming_it(tmp_path: Path, args: list[str], reason: s
     assert reason in done.stderr
 
 
-def test_fingers_on_different_rates_are_refused_naming_both(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("own", "reason"),
+    [
+        ("{rate: 500, wrench_rate: 500}", "rate must be equal: /a/fingertip_node 500 Hz, /b/fingertip_node 1000 Hz"),
+        ("{thread_priority: 5}", "thread_priority must be equal: /a/fingertip_node 5, /b/fingertip_node 0"),
+        ("{duration: 1.0}", "duration is set for /a/fingertip_node only"),
+    ],
+    ids=["rate", "thread-priority", "ci-mode"],
+)
+def test_fingers_that_cannot_share_the_loop_are_refused_naming_them(tmp_path: Path, own: str, reason: str) -> None:
     params = tmp_path / "p.yaml"
-    params.write_text("/a/fingertip_node:\n  ros__parameters: {rate: 500, wrench_rate: 500}\n")
+    params.write_text(f"/a/fingertip_node:\n  ros__parameters: {own}\n")
     done = _run(["a", "b", "--ros-args", "--params-file", str(params)], tmp_path)
     assert done.returncode == 2, done.stderr
-    assert "rate must be equal: /a/fingertip_node 500 Hz, /b/fingertip_node 1000 Hz" in done.stderr
+    assert reason in done.stderr
+
+
+def test_every_finger_answers_record_before_the_first_step_and_reports_its_priority(
+        ros: Ros, tmp_path: Path, start_module_node: Callable[..., Any]) -> None:
+    """The loop waits for a ~/wrench subscriber of every finger (start_wait); meanwhile each finger's ~/record
+    answers, not only the first's. Once it runs, /diagnostics reports the SCHED_FIFO priority in effect."""
+    fingers = ("/wait/a", "/wait/b")
+    params = {"model.tier": E2E_TIER, "start_wait": 60.0, "thread_priority": 7,
+              "record.path": str(tmp_path / "bag")}
+    proc = start_module_node(params, tmp_path, name="wait/b/fingertip_node",
+                             command=[node_executable("fingertip_hand"), *fingers])
+    reply = ros.call(SetBool, "/wait/b/fingertip_node/record", SetBool.Request(data=True), timeout=START_TIMEOUT)
+    assert reply.success, reply.message + proc.log()
+    diag = ros.collect(DiagnosticArray, "/diagnostics")
+    try:
+        wrenches = [ros.collect(WrenchStamped, f"{ns}/fingertip_node/wrench", qos_profile_sensor_data)
+                    for ns in fingers]
+        msgs = diag.wait_for(lambda ms: any(s.name.startswith("/wait/b") for m in ms for s in m.status),
+                             timeout=30.0)
+        status = next(s for m in msgs for s in m.status if s.name.startswith("/wait/b"))
+        priority = {kv.key: kv.value for kv in status.values}["thread_priority"]
+        # 7 where this machine lets a process use SCHED_FIFO, else 0 and the warning that says why
+        if "physics thread under SCHED_FIFO at priority 7" in proc.log():
+            assert priority == "7"
+        else:
+            assert priority == "0" and "thread_priority = 7: not permitted" in proc.log()
+        for c in wrenches:
+            c.close()
+    finally:
+        diag.close()
+        assert proc.stop() == 0, proc.log()

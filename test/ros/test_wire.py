@@ -94,7 +94,7 @@ def test_point_cloud2(frame_id: str, n: int) -> None:
     assert deserialize_message(ours, PointCloud2) == msg
 
 
-@pytest.mark.parametrize("names", [("stage_depth", "stage_x", "plate_yaw"), ("a",), ("", "ab", "abc", "abcd")])
+@pytest.mark.parametrize("names", [("stage_depth", "stage_x", "plate_yaw"), ("a",), ("", "ab", "abc", "abcd"), ()])
 def test_joint_state(names: tuple[str, ...]) -> None:
     from sensor_msgs.msg import JointState
 
