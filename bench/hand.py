@@ -146,6 +146,7 @@ def measure(tier: str, n: int, seconds: float, layout: str) -> list[dict[str, An
             "p50": float(np.percentile(gaps_ms, 50)), "p99": float(np.percentile(gaps_ms, 99)),
             "max": float(gaps_ms.max()), "overruns": f.diag.get("overruns", "?"), "steps": f.diag.get("steps", "?"),
             "step_us": f.diag.get("step_time_mean_us", "?"), "rtf": f.diag.get("achieved_rtf", "?"),
+            "priority": f.diag.get("thread_priority", "?"),
         })
     return rows
 
@@ -177,8 +178,8 @@ def main() -> int:
         "within 0.5 ms of the 1 ms period.",
         "",
         "| tier | layout | finger | received | due (from stamps) | delivered | p50 interval | p99 interval "
-        "| max interval | node overruns / steps | node step mean | node RTF |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| max interval | node overruns / steps | node step mean | node RTF | thread priority in effect |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for tier in args.tiers:
         for layout in args.layouts:
@@ -187,7 +188,7 @@ def main() -> int:
                 lines.append(
                     f"| `{tier}` | {layout} | `{r['ns']}` | {r['received']} | {r['due']} | {100 * r['share']:.2f} % "
                     f"| {r['p50']:.3f} ms | {r['p99']:.3f} ms | {r['max']:.2f} ms | {r['overruns']} / {r['steps']} "
-                    f"| {r['step_us']} us | {r['rtf']} |"
+                    f"| {r['step_us']} us | {r['rtf']} | {r['priority']} |"
                 )
     rclpy.try_shutdown()
     text = "\n".join(lines) + "\n"

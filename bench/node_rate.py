@@ -71,6 +71,7 @@ class RateResult:
     gc_pause_ms: float  # the longest garbage-collection pause the node reported over the window
     gc_generation: int
     gc_collections: str  # counts per generation at the end, "g0/g1/g2"
+    priority: str = "?"  # thread_priority in effect (/diagnostics)
 
 
 class Probe(Node):
@@ -265,6 +266,7 @@ def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHE
         gc_pause_ms=probe.gc_pause_ms,
         gc_generation=probe.gc_generation,
         gc_collections=d.get("gc_collections", "?"),
+        priority=d.get("thread_priority", "?"),
     )
 
 
@@ -311,7 +313,7 @@ def main() -> int:
     for motion, tier, rate, priority in runs:
         r = measure_rate(rate, args.seconds, tier, motion, priority)
         print(r, flush=True)
-        how = f", `thread_priority:={priority}`" if priority else ""
+        how = f", `thread_priority:={priority}` (in effect: {r.priority})" if priority else ""
         lines.append(
             f"| {motion.label} | `{tier}`{how} | {rate} Hz | {r.seconds:.1f} s | {r.received} | {r.expected} "
             f"| {r.achieved_hz:.1f} Hz | {100 * (r.achieved_hz / rate - 1):+.2f} % | {r.p50_ms:.3f} ms "
