@@ -107,7 +107,9 @@ class CoarseLevels:
         out[:] = self._active[n]
 
 
-@njit(cache=True, nogil=True)
+# inlined, as _coarse_residual and _lift: called with the Levels record per aggregate or level, the calls cost a
+# third of a correction (949 nodes: 54 -> 33 us per correction, the same arithmetic)
+@njit(cache=True, nogil=True, inline="always")
 def _coarse_smooth(lv: int, sweeps: int, levels: Levels) -> None:
     """Block Gauss-Seidel sweeps on level lv's Galerkin system hd/hv x = r (aggregates without slipping nodes,
     whose diagonal is zero, keep x = 0)."""
@@ -138,7 +140,7 @@ def _coarse_smooth(lv: int, sweeps: int, levels: Levels) -> None:
             x[a, 1] = (hd[a, 0] * ty - hd[a, 2] * tx) * inv
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _coarse_residual(a: int, levels: Levels) -> tuple[float, float]:
     """Aggregate a's residual r - H x of the coarse system."""
     ptr = levels.ptr
@@ -183,7 +185,7 @@ def clear_coarse_cache(n: int, levels: Levels) -> None:
         cfree[i] = False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _lift(t: int, sgn: float, block: FloatArray, na: int, depth: int, levels: Levels) -> None:
     """Add sgn ``block`` to the coarse cache at level-1 block t (>= 0; an aggregate's diagonal if -(a + 1)) and
     to every coarser block it is part of (``up_map`` and ``parent``, ``CoarseLevels``) of ``depth`` levels."""

@@ -483,7 +483,8 @@ def advance(
             dt, rubber, settings.surface_tolerance * capacity * dt, max_sweeps, GHOST_ENERGY * normal_energy,
             settings.coarse, COARSE_MIN,
         )  # fmt: skip
-        sweeps = gauss_seidel(problem, options, it, hist_f, hist_g, levels)
+        sweeps, corrections = gauss_seidel(problem, options, it, hist_f, hist_g, levels)
+        counts.coarse_total += corrections
         counts.iterations = min(sweeps, max_sweeps)
         counts.sweeps_total += min(sweeps, max_sweeps)
         if sweeps > max_sweeps:

@@ -195,6 +195,7 @@ SOLVER_STATS = np.dtype(
         ("iterations", np.int64),  # Gauss-Seidel sweeps of the last step
         ("sweeps_total", np.int64),  # over all steps
         ("capped_steps", np.int64),  # steps stopped at surface_max_sweeps, not at the tolerance
+        ("coarse_total", np.int64),  # coarse corrections over all steps (``coarse.coarse_correct``)
     ]
 )
 RecordArray = npt.NDArray[np.void]

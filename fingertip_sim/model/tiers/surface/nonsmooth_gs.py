@@ -287,8 +287,9 @@ def gauss_seidel(
     hist_f: FloatArray,
     hist_g: FloatArray,
     levels: Levels,
-) -> int:
-    """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped).
+) -> tuple[int, int]:
+    """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped) and
+    the coarse corrections.
     Unless capped, ``it.v`` is the last sweep's result and ``it.offv`` + ``it.rho`` is A_off v (``_sweep``).
 
     Minimises the step's convex potential 1/2 v^T A v - b^T v + sum_i phi_i(v_i): phi_i = dt (w_i |v_i|
@@ -343,19 +344,21 @@ def gauss_seidel(
     has_prev = False
     best = np.inf
     extrapolated = False  # whether v is an Anderson extrapolation (not a sweep's or a correction's result)
+    corrections = 0
     for sweep in range(max_sweeps):
         for q in range(na):
             x[2 * q] = v[act[q], 0]
             x[2 * q + 1] = v[act[q], 1]
         change = _sweep(problem, dt, rubber, it)
         if change == 0.0:
-            return sweep + 1
+            return sweep + 1, corrections
         if change <= tol and _dissipates(problem, dt, rubber, allowance, it):
-            return sweep + 1
+            return sweep + 1, corrections
         was_extrapolated = extrapolated
         extrapolated = False
         if coarse and change > tol and (change > coarse_min * tol or sweep >= _COARSE_ALWAYS_AFTER):
             coarse_correct(problem, dt, it, levels)
+            corrections += 1
         if m == 0:
             continue
         for i in range(n):
@@ -451,6 +454,6 @@ def gauss_seidel(
                     acc += gamma[a] * hist_g[a, k]
                 v[i, c] -= acc
         extrapolated = True
-    return max_sweeps + 1
+    return max_sweeps + 1, corrections
 
 

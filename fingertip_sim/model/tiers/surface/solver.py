@@ -192,6 +192,11 @@ class SurfaceSolver(ActiveSetReference):
         return int(self._stats["sweeps_total"][0])
 
     @property
+    def coarse_total(self) -> int:
+        """Coarse corrections of the Gauss-Seidel solve over all steps (diagnostics, benchmarks)."""
+        return int(self._stats["coarse_total"][0])
+
+    @property
     def capped_steps(self) -> int:
         """Steps whose Gauss-Seidel stopped at surface_max_sweeps, not at the tolerance."""
         return int(self._stats["capped_steps"][0])
