@@ -17,6 +17,7 @@ from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.membrane import PrefixMembrane
 from fingertip_sim.model.state import ContactState, NodeArrays, Phase, StageInput
 from fingertip_sim.model.tiers.surface import SurfaceSolver
+from fingertip_sim.model.tiers.surface.nonsmooth_gs import COARSE_EVERY_NODES
 from fingertip_sim.model.timeseries import press_slide_profile, stage_array
 from fingertip_sim.studies.stability_envelope import ENERGY_RTOL, cells, run_cell
 from fingertip_sim.studies.tradeoff import SCENES, lumped_gross_slip
@@ -409,3 +410,24 @@ def test_sliding_along_x_and_along_y_give_the_same_contact() -> None:
     np.testing.assert_allclose(along_y.force[:, 1], along_x.force[:, 0], rtol=0.0, atol=1e-9 * scale)
     np.testing.assert_allclose(along_y.force[:, 0], along_x.force[:, 1], rtol=0.0, atol=1e-9 * scale)
     np.testing.assert_array_equal(along_y.stick_ratio, along_x.stick_ratio)
+
+
+def test_a_fine_mesh_solve_with_a_correction_every_sweep_matches_a_tight_solve() -> None:
+    """Above COARSE_EVERY_NODES contact nodes every sweep that does not converge is followed by a coarse correction
+    (and Anderson's history restarts when the map changes): the result at the default tolerance is a converged one,
+    as a 1e-6 solve of the same mesh gives it, within the tolerance's error (friction curve and stick ratio)."""
+    stages = stage_array(press_slide_profile(depth=D, dt=1e-3, press_time=0.01, speed=V, slide_distance=0.6e-3))
+    runs = []
+    for tol in (1e-3, 1e-6):
+        ft = make(node_spacing=0.079e-3, surface_tolerance=tol)
+        solver = ft.solver
+        assert isinstance(solver, SurfaceSolver)
+        out = ft.run(stages, 1e-3)
+        assert int(out.n_contact[-1]) >= COARSE_EVERY_NODES
+        assert solver.capped_steps == 0
+        runs.append((out, solver.coarse_total))
+    (fast, corrections), (tight, _) = runs
+    assert corrections > 0
+    peak = np.abs(tight.force[:, 0]).max()
+    assert np.abs(fast.force[:, 0] - tight.force[:, 0]).max() < 2e-3 * peak
+    assert np.abs(fast.stick_ratio - tight.stick_ratio).max() < 0.02

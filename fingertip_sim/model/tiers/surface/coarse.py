@@ -303,9 +303,10 @@ def coarse_correct(
             p = parent[a]
             for q in range(4):
                 hd[p, q] += hd[a, q] - hd[na + a, q]
-    # V-cycle: one pre- and post-smoothing sweep per level, the coarsest level swept to convergence
+    # V-cycle: two pre- and post-smoothing sweeps per level (with one, and the solve's history restart, 3809 nodes
+    # took 5.9 sweeps per step on the node-count scene, with two 4.5), the coarsest level swept to convergence
     for lv in range(1, depth):
-        _coarse_smooth(lv, 1, levels)
+        _coarse_smooth(lv, 2, levels)
         for a in range(off[lv], off[lv] + nact[lv]):
             tx, ty = _coarse_residual(a, levels)
             p = parent[a]
@@ -317,7 +318,7 @@ def coarse_correct(
             p = parent[a]
             x[a, 0] += x[p, 0]
             x[a, 1] += x[p, 1]
-        _coarse_smooth(lv, 1, levels)
+        _coarse_smooth(lv, 2, levels)
     # Step length minimising the quadratic model along the correction (level 1 holds it exactly).
     num = 0.0
     den = 0.0

@@ -44,7 +44,13 @@ from fingertip_sim.model.tiers.surface.layout import (
     state_rows,
     work_rows,
 )
-from fingertip_sim.model.tiers.surface.nonsmooth_gs import COARSE_MIN, GHOST_ENERGY, Options, gauss_seidel
+from fingertip_sim.model.tiers.surface.nonsmooth_gs import (
+    COARSE_EVERY_NODES,
+    COARSE_MIN,
+    GHOST_ENERGY,
+    Options,
+    gauss_seidel,
+)
 from fingertip_sim.model.tissue import energy_integral
 
 _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of the normal load
@@ -481,7 +487,7 @@ def advance(
         c.theta = theta
         options = Options(
             dt, rubber, settings.surface_tolerance * capacity * dt, max_sweeps, GHOST_ENERGY * normal_energy,
-            settings.coarse, COARSE_MIN,
+            settings.coarse, COARSE_MIN if n < COARSE_EVERY_NODES else 1.0,
         )  # fmt: skip
         sweeps, corrections = gauss_seidel(problem, options, it, hist_f, hist_g, levels)
         counts.coarse_total += corrections
