@@ -226,8 +226,9 @@ def scaling_lines(rows: list[dict[str, float]]) -> list[str]:
         f"cost {slope['us']:.2f}, sweeps per step {slope['sweeps']:.2f}, cost per sweep and node "
         f"{slope['ns_node_sweep']:.2f}. A sweep's cost is linear in the nodes; what grows is the number of sweeps: "
         "the membrane couples the nodes over a physical length (~2 mm), so a finer mesh has more nodes in it and "
-        "more slow, smooth error modes per step, which a sweep damps slowly and the coarse correction (one V-cycle "
-        "per unconverged sweep, kept only if the potential decreases) only in part: the solve is not "
+        "more slow, smooth error modes per step, which a sweep damps slowly and the coarse correction (a V-cycle "
+        "after a sweep that moved the nodes by more than 3 tolerances, and after every unconverged sweep from "
+        "6000 contact nodes on; kept only if the potential decreases) only in part: the solve is not "
         "mesh-independent.",
         "",
         "| contact nodes | us/step | sweeps per step | ns per sweep and node |",
