@@ -107,7 +107,9 @@ class CoarseLevels:
         out[:] = self._active[n]
 
 
-@njit(cache=True, nogil=True)
+# inlined, as _coarse_residual and _lift: called with the Levels record per aggregate or level, the calls cost a
+# third of a correction (949 nodes: 54 -> 33 us per correction, the same arithmetic)
+@njit(cache=True, nogil=True, inline="always")
 def _coarse_smooth(lv: int, sweeps: int, levels: Levels) -> None:
     """Block Gauss-Seidel sweeps on level lv's Galerkin system hd/hv x = r (aggregates without slipping nodes,
     whose diagonal is zero, keep x = 0)."""
@@ -138,7 +140,7 @@ def _coarse_smooth(lv: int, sweeps: int, levels: Levels) -> None:
             x[a, 1] = (hd[a, 0] * ty - hd[a, 2] * tx) * inv
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _coarse_residual(a: int, levels: Levels) -> tuple[float, float]:
     """Aggregate a's residual r - H x of the coarse system."""
     ptr = levels.ptr
@@ -183,7 +185,7 @@ def clear_coarse_cache(n: int, levels: Levels) -> None:
         cfree[i] = False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _lift(t: int, sgn: float, block: FloatArray, na: int, depth: int, levels: Levels) -> None:
     """Add sgn ``block`` to the coarse cache at level-1 block t (>= 0; an aggregate's diagonal if -(a + 1)) and
     to every coarser block it is part of (``up_map`` and ``parent``, ``CoarseLevels``) of ``depth`` levels."""
@@ -301,9 +303,10 @@ def coarse_correct(
             p = parent[a]
             for q in range(4):
                 hd[p, q] += hd[a, q] - hd[na + a, q]
-    # V-cycle: one pre- and post-smoothing sweep per level, the coarsest level swept to convergence
+    # V-cycle: two pre- and post-smoothing sweeps per level (with one, and the solve's history restart, 3809 nodes
+    # took 5.9 sweeps per step on the node-count scene, with two 4.5), the coarsest level swept to convergence
     for lv in range(1, depth):
-        _coarse_smooth(lv, 1, levels)
+        _coarse_smooth(lv, 2, levels)
         for a in range(off[lv], off[lv] + nact[lv]):
             tx, ty = _coarse_residual(a, levels)
             p = parent[a]
@@ -315,7 +318,7 @@ def coarse_correct(
             p = parent[a]
             x[a, 0] += x[p, 0]
             x[a, 1] += x[p, 1]
-        _coarse_smooth(lv, 1, levels)
+        _coarse_smooth(lv, 2, levels)
     # Step length minimising the quadratic model along the correction (level 1 holds it exactly).
     num = 0.0
     den = 0.0
