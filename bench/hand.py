@@ -146,7 +146,8 @@ def measure(tier: str, n: int, seconds: float, layout: str) -> list[dict[str, An
             "p50": float(np.percentile(gaps_ms, 50)), "p99": float(np.percentile(gaps_ms, 99)),
             "max": float(gaps_ms.max()), "overruns": f.diag.get("overruns", "?"), "steps": f.diag.get("steps", "?"),
             "step_us": f.diag.get("step_time_mean_us", "?"), "rtf": f.diag.get("achieved_rtf", "?"),
-            "priority": f.diag.get("thread_priority", "?"),
+            "priority": f.diag.get("thread_priority", "?"), "gc": f.diag.get("gc_collections", "?"),
+            "gc_ms": f.diag.get("gc_pause_total_ms", "?"),
         })
     return rows
 
@@ -178,8 +179,9 @@ def main() -> int:
         "within 0.5 ms of the 1 ms period.",
         "",
         "| tier | layout | finger | received | due (from stamps) | delivered | p50 interval | p99 interval "
-        "| max interval | node overruns / steps | node step mean | node RTF | thread priority in effect |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| max interval | node overruns / steps | node step mean | node RTF | thread priority in effect "
+        "| GC collections g0/g1/g2 (all pauses) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for tier in args.tiers:
         for layout in args.layouts:
@@ -188,7 +190,7 @@ def main() -> int:
                 lines.append(
                     f"| `{tier}` | {layout} | `{r['ns']}` | {r['received']} | {r['due']} | {100 * r['share']:.2f} % "
                     f"| {r['p50']:.3f} ms | {r['p99']:.3f} ms | {r['max']:.2f} ms | {r['overruns']} / {r['steps']} "
-                    f"| {r['step_us']} us | {r['rtf']} | {r['priority']} |"
+                    f"| {r['step_us']} us | {r['rtf']} | {r['priority']} | {r['gc']} ({r['gc_ms']} ms) |"
                 )
     rclpy.try_shutdown()
     text = "\n".join(lines) + "\n"

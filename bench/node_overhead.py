@@ -188,7 +188,7 @@ def floors() -> list[tuple[str, float]]:
         cell, force, moment = Loadcell(), np.array([-0.8, 0.1, 1.0]), np.array([0.001, -0.002, 0.0])
         stage = Stage(StageConfig(), max_depth=2e-3, max_orientation=1.0)
 
-        def take() -> None:
+        def take_in_use() -> None:
             with handle:
                 handle.take_message(Float64, False)
 
@@ -197,7 +197,9 @@ def floors() -> list[tuple[str, float]]:
             ("`Publisher.publish(bytes)` of the same, no subscriber", lambda: pub.publish(data)),
             ("`WrenchStampedWire.pack` (the bytes)", lambda: wire.pack(1, 2, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)),
             ("`Publisher.get_subscription_count`", pub.get_subscription_count),
-            ("a take from an empty command topic (`with handle: take_message`)", take),
+            ("a take from an empty command topic (`handle.take_message`, as the node takes)",
+             lambda: handle.take_message(Float64, False)),
+            ("the same inside `with handle:` (the handle's use count; the node takes without it)", take_in_use),
             ("`Loadcell.sample`", lambda: cell.sample(force, moment, 1e-3)),
             ("`Stage.step` (sim/stage.py)", lambda: stage.step(1e-3, 0.0)),
             ("`time.perf_counter_ns()` (a profile mark's clock)", time.perf_counter_ns),

@@ -6,7 +6,8 @@ the rare stalls the surface node shows in bench/NODE_RATE.md. ``GcPauses`` times
 ``gc.callbacks`` (the interpreter calls it at the start and the end of every collection, in the collecting
 thread), so the node can report them beside its step times instead of leaving a stall unexplained. (Measured
 with it: each surface-node run had one such first full pass, 42-137 ms, in its window; the node now runs one
-full collection before its clock starts, after which no run showed a full pass.)
+full collection before its clock starts, after which no run showed a full pass, and freezes what survives
+it (``gc.freeze``), so that a later full pass does not scan it again.)
 """
 
 from __future__ import annotations

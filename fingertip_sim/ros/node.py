@@ -276,8 +276,10 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         # One full collection now, before the clock starts: start-up (model, mesh, numba, rclpy) leaves ~260 000
         # long-lived objects pending, and the collector's own first full pass over them otherwise lands in the
         # loop as a 40-140 ms stall (bench/NODE_RATE.md, GC columns). Timed; not counted in the loop's pauses.
+        # What survives it is frozen: no later pass scans it again (a hand holds five fingers' worth of it).
         started = time.perf_counter_ns()
         gc.collect()
+        gc.freeze()
         self._start_collect_ms = (time.perf_counter_ns() - started) * 1e-6
         self._gc.install()
         if self._own_loop:

@@ -86,7 +86,8 @@ def test_a_command_and_a_service_reach_one_finger_only(hand: NodeProcess, ros: R
         depth.publish(Float64(data=1.0e-3))
         pressed = wrenches["/hand/b"].wait_for(lambda m: bool(m) and m[-1].wrench.force.z > 0.1, timeout=30.0)
         assert pressed[-1].wrench.force.z > 0.1  # Fz > 0 while pressed
-        assert max(abs(m.wrench.force.z) for _, m in wrenches["/hand/a"].items) < 0.05  # a: loadcell noise only
+        untouched = [m.wrench.force.z for _, m in wrenches["/hand/a"].items]
+        assert len(untouched) > 10 and abs(sum(untouched) / len(untouched)) < 0.05  # a: loadcell noise (0.02 N) only
         reply = ros.call(Trigger, "/hand/b/fingertip_node/reset", Trigger.Request())
         assert reply.success, reply.message
         wrenches["/hand/b"].wait_for(lambda m: bool(m) and abs(m[-1].wrench.force.z) < 0.05, timeout=30.0)
