@@ -144,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
             )
             scaling.append((tier, n, step_us))
     mj, ours = against_mujoco(full_tiers, sampled_tiers, args.quick)
-    write_results(out, measurements, scaling, mj, ours, reference, args, time.time() - started)
+    write_results(out, measurements, scaling, mj, ours, reference, args, time.time() - started,
+                  flex=None if args.quick else stored_flex(out))
     write_yaw_cost(args)  # its own section, kept in results.json
     print(f"wrote {out / 'RESULTS.md'}")
     return 0
@@ -223,15 +224,30 @@ def ours_partial_slip(tiers: list[str], profile: list[Any]) -> dict[str, list[li
     return out
 
 
+def stored_flex(out: Path) -> dict[str, Any] | None:
+    """The flexcomp section an earlier ``--mujoco-only`` stored in OUT/results.json, marked as carried over: a full
+    run does not re-measure it (it takes most of an hour), and must not drop it."""
+    path = out / "results.json"
+    if not path.exists():
+        return None
+    flex = json.loads(path.read_text()).get("mujoco_flex")
+    if not flex or flex.get("quick"):
+        return None
+    return {**flex, "carried_over": True}
+
+
 def flex_lines(flex: dict[str, Any]) -> list[str]:
     """The flexcomp rows of the MuJoCo section, from what ``mujoco_only`` stored."""
     rows = flex["rows"]
     load = flex["load"]
+    same_run = ("an earlier run than the rigid sphere and our rows above (a full `fingertip-sim bench` keeps this "
+                "section as it was; `--mujoco-only` re-measures it with them)" if flex.get("carried_over") else
+                "the rigid sphere and our rows above come from the same run")
     lines = [
         "\n### MuJoCo's deformable: a flexcomp soft hemisphere\n",
         f"Measured by `fingertip-sim bench --mujoco-only{' --quick' if flex['quick'] else ''}` in "
         f"{flex['elapsed_s']:.0f} s (load average 1/5/15 min {load[0]} before, {load[1]} after, 2 cores shared); "
-        "the rigid sphere and our rows above come from the same run. The soft body (`studies/mujoco_flex.py`) is "
+        f"{same_run}. The soft body (`studies/mujoco_flex.py`) is "
         "our default fingertip's shape: a solid hemisphere of 10 mm radius, its flat top pinned to the stage, meshed "
         "as vertical columns on a square grid of our node spacing (graded layers, hexahedra split into 6 "
         "tetrahedra, columns within 5.5 mm of the axis), E = 150 kPa (ours), Poisson 0.3, Rayleigh damping "

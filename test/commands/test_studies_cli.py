@@ -62,3 +62,16 @@ def test_bench_quick_shows_the_surface_tolerance_trade(tmp_path: Path, monkeypat
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     assert main(["bench", "--render", str(tmp_path / "results.json"), "--out", str(tmp_path / "again")]) == 0
     assert (tmp_path / "again" / "RESULTS.md").read_text() == text
+
+
+def test_a_full_bench_keeps_the_stored_flexcomp_section_marked_as_carried_over(tmp_path: Path) -> None:
+    import json
+
+    from fingertip_sim.commands.bench import stored_flex
+
+    assert stored_flex(tmp_path) is None  # nothing stored yet
+    flex = {"rows": [], "ours_partial_slip": {}, "elapsed_s": 3192.0, "load": [3.37, 2.24], "quick": False}
+    (tmp_path / "results.json").write_text(json.dumps({"mujoco_flex": flex}))
+    assert stored_flex(tmp_path) == {**flex, "carried_over": True}
+    (tmp_path / "results.json").write_text(json.dumps({"mujoco_flex": {**flex, "quick": True}}))
+    assert stored_flex(tmp_path) is None  # a --quick section is a test's, not one to keep
