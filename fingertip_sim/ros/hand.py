@@ -76,7 +76,7 @@ class Hand:
                 finger.destroy_node()
             raise
         first = self.fingers[0].node_config
-        self._pacer = Pacer(self.fingers[0]._period_ns, first.real_time_factor)
+        self._pacer = Pacer(self.fingers[0].period_ns, first.real_time_factor)
         self._start_wait_s = max(f.node_config.start_wait for f in self.fingers)
         self.finished: Future = Future()
         self._thread = threading.Thread(target=self._run, name="fingertip-hand", daemon=True)

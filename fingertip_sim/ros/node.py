@@ -286,6 +286,11 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             self._thread.start()
 
     @property
+    def period_ns(self) -> int:
+        """The physics step [ns] (1 / ``rate``)."""
+        return self._period_ns
+
+    @property
     def ros_nodes(self) -> list[FingertipNode]:
         """The ROS nodes of this host, for the executor (fingertip_sim.ros.entry; a hand has several)."""
         return [self]
