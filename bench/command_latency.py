@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from node_rate import add_domain_argument, use_own_domain  # bench/: the benchmarks' own DDS domain
+from node_rate import add_domain_argument, use_own_domain, write_report  # bench/: own DDS domain, report
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.utilities import try_shutdown
@@ -213,10 +213,7 @@ def main() -> int:
         "",
     ]
     try_shutdown()
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        Path(args.out).write_text(text)
+    write_report("\n".join(lines), args.out)
     return 0
 
 

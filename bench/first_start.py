@@ -26,7 +26,7 @@ from pathlib import Path
 import rclpy
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from node_rate import startup_time  # the bench's own start-up probe, beside this script
+from node_rate import startup_time, write_report  # the bench's own start-up probe and report, beside this script
 
 
 def warm_up(cache: str) -> float:
@@ -67,10 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         f"| first wrench with no warm-up (the node compiles) | {cold:.1f} s |",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        args.out.write_text(text)
+    write_report("\n".join(lines), args.out)
     return 0
 
 

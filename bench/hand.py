@@ -39,6 +39,7 @@ from node_rate import (  # bench/: the same node start-up and motion as the rate
     start_node,
     stop_node,
     use_own_domain,
+    write_report,
 )
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -193,11 +194,7 @@ def main() -> int:
                     f"| {r['step_us']} us | {r['rtf']} | {r['priority']} | {r['gc']} ({r['gc_ms']} ms) |"
                 )
     rclpy.try_shutdown()
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write(text)
+    write_report("\n".join(lines) + "\n", args.out)
     return 0
 
 

@@ -50,6 +50,7 @@ from node_rate import (  # the node-rate bench's own probe
     spin_for,
     start_node,
     stop_node,
+    wait_until_driven,
 )
 
 from fingertip_sim.ros.step_profile import PHASES, WIDTH, StepProfile
@@ -109,12 +110,7 @@ def measure(tier: str, seconds: float, rate: int, env: dict[str, str] | None = N
                                  "model.tier": tier}
     proc = start_node(params, env or dict(os.environ))
     try:
-        while not probe.arrivals:
-            rclpy.spin_once(probe, timeout_sec=0.01)
-            if proc.poll() is not None:
-                raise SystemExit(f"node exited with {proc.returncode}")
-        while any(pub.get_subscription_count() == 0 for pub in probe.cmd.values()):
-            rclpy.spin_once(probe, timeout_sec=0.01)
+        wait_until_driven(probe, proc)
         kind, value = HEMISPHERE.press
         probe.cmd[kind].publish(Float64(data=value))
         spin_for(probe, 1.0)

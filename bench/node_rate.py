@@ -141,6 +141,24 @@ def slide_back_and_forth(node: Node, velocity: Callable[[float], None], speed: f
             next_flip += stroke
 
 
+def write_report(text: str, out: str | Path | None) -> None:
+    """A benchmark's Markdown report: printed, and written to ``out`` if given."""
+    print(text)
+    if out:
+        Path(out).write_text(text)
+
+
+def wait_until_driven(probe: Probe, proc: subprocess.Popen[bytes]) -> None:
+    """Until the node's first wrench has arrived here and every command publisher of ``probe`` has the node as
+    its subscriber; SystemExit if the node exits first."""
+    while not probe.arrivals:
+        rclpy.spin_once(probe, timeout_sec=0.01)
+        if proc.poll() is not None:
+            raise SystemExit(f"node exited with {proc.returncode}")
+    while any(pub.get_subscription_count() == 0 for pub in probe.cmd.values()):
+        rclpy.spin_once(probe, timeout_sec=0.01)
+
+
 def spin_for(node: Node, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -216,12 +234,7 @@ def measure_rate(rate: int, seconds: float, tier: str, motion: Motion = HEMISPHE
         params["thread_priority"] = priority
     proc = start_node(params, dict(os.environ), motion.params_file)
     try:
-        while not probe.arrivals:
-            rclpy.spin_once(probe, timeout_sec=0.01)
-            if proc.poll() is not None:
-                raise SystemExit(f"node exited with {proc.returncode}")
-        while any(pub.get_subscription_count() == 0 for pub in probe.cmd.values()):
-            rclpy.spin_once(probe, timeout_sec=0.01)
+        wait_until_driven(probe, proc)
         if motion.orientation:
             probe.cmd["orientation"].publish(Float64(data=motion.orientation))
             spin_for(probe, 1.0)
@@ -336,11 +349,7 @@ def main() -> int:
         "",
     ]
     rclpy.try_shutdown()
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write(text)
+    write_report("\n".join(lines), args.out)
     return 0
 
 
