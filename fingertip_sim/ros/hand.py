@@ -34,7 +34,7 @@ from rclpy.validate_namespace import validate_namespace
 
 from fingertip_sim.model.params import ConfigError
 from fingertip_sim.ros.entry import serve
-from fingertip_sim.ros.node import EXIT_CRASH, EXIT_OK, FingertipNode, tighten_timer_slack
+from fingertip_sim.ros.node import EXIT_CRASH, EXIT_OK, FingertipNode, tighten_timer_slack, wait_for_listeners
 from fingertip_sim.sim.pacing import Pacer
 
 USAGE = "usage: fingertip_hand NAMESPACE [NAMESPACE ...] [--ros-args ...]  (e.g. fingertip_hand thumb index)"
@@ -169,13 +169,8 @@ class Hand:
             finger.thread_priority = priority
         until = time.monotonic_ns() + round(self._start_wait_s * 1e9)
         live = [f for f in self.fingers if not f.finished.done()]  # a CI run can end before its first step
-        stop = self.fingers[0].stopping
-        while not all(f.has_listener() for f in live) and time.monotonic_ns() < until:
-            for finger in live:
-                finger.serve_before_start()  # every finger's ~/record answers while the loop waits
-            if stop.wait(0.01):
-                return
-        if any(f.stopping.is_set() for f in live):
+        # every finger is asked to stop at once (stop), so the first one's request stands for all
+        if not wait_for_listeners(live, until, self.fingers[0].stopping):
             return
         self._pacer.start()
         t0 = time.time_ns()

@@ -218,7 +218,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._clock_ns = -1  # the simulated time last published on /clock
         # which outputs have a subscriber (off 1:1; always all at 1:1) and which command topics a publisher (see
         # _check_graph)
-        self._listened = {"wrench": True, "ratio": True, "phase": True, "clock": True, "tf": True, "joints": True}
+        self._listened = {"wrench": True, "ratio": True, "phase": True, "clock": True, "tf": True}
         self._next_graph_ns = 0
         srv_group = MutuallyExclusiveCallbackGroup()
         # keep-all: a full queue holds a reliable publisher back instead of dropping its oldest command (DDS HISTORY),
@@ -457,11 +457,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             tighten_timer_slack()
             self.raise_priority()
             until = time.monotonic_ns() + round(self.node_config.start_wait * 1e9)
-            while not self.has_listener() and time.monotonic_ns() < until:
-                self.serve_before_start()
-                if self._stop.wait(0.01):
-                    return
-            if self._stop.is_set():
+            if not wait_for_listeners([self], until, self._stop):
                 return
             self._pacer.start()
             self.begin(time.time_ns())
@@ -608,8 +604,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             marks[9] = clock_ns()
             rec = self._recorder
             tf_due = (self._listened["tf"] or rec is not None) and self._frames.due(sim_ns)
-            joints_due = (self._listened["joints"] or rec is not None) and self._joints.due(
-                sim_ns, cfg.joint_state_rate, rec is not None)
+            joints_due = self._joints.due(sim_ns, cfg.joint_state_rate, rec is not None)  # it asks who listens
             if tf_due or joints_due:  # the stage's state only when one of them is due
                 stage_state = pipe.stage.state
                 if tf_due:
@@ -668,7 +663,6 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             listened["phase"] = self._phase_pub.get_subscription_count() > 0
             listened["clock"] = self._clock_pub is not None and self._clock_pub.get_subscription_count() > 0
             listened["tf"] = any(p.get_subscription_count() > 0 for p in self._frames.publishers)
-            listened["joints"] = self._joints.publisher.get_subscription_count() > 0
         # the handle's own count, without `with sub.handle` (4x the call), as in _take_commands
         live = [(kind, sub) for kind, sub in self._cmd_subs if sub.handle.get_publisher_count() > 0]
         # a publisher that sent and left since the last check: its commands are queued still, take them now
@@ -746,6 +740,17 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         msg.data = pts.tobytes()
         self._cloud_pub.publish(msg)
         self._record("~/contact/nodes", msg, sim_ns)
+
+
+def wait_for_listeners(nodes: list[FingertipNode], until_ns: int, stop: threading.Event) -> bool:
+    """Before the first step: wait until every node's ``~/wrench`` has a subscriber or ``until_ns`` (monotonic),
+    every node's ``~/record`` answering meanwhile. False if ``stop`` was set: then no step is to come."""
+    while not all(node.has_listener() for node in nodes) and time.monotonic_ns() < until_ns:
+        for node in nodes:
+            node.serve_before_start()
+        if stop.wait(0.01):
+            return False
+    return not stop.is_set()
 
 
 def _wrench_message(frame_id: str, sec: int, nanosec: int, values: tuple[float, ...]) -> WrenchStamped:
