@@ -38,6 +38,7 @@ from node_rate import (  # bench/: the same node start-up and motion as the rate
     spin_for,
     start_node,
     stop_node,
+    tree_env,
     use_own_domain,
     write_report,
 )
@@ -103,8 +104,9 @@ PRIORITY = 50  # thread_priority of the third layout
 LAYOUTS = ("processes", "one process", f"one process, thread_priority {PRIORITY}")
 
 
-def measure(tier: str, n: int, seconds: float, layout: str) -> list[dict[str, Any]]:
-    """``layout``: one ``fingertip_node`` process per finger, or all fingers in one ``fingertip_hand``."""
+def measure(tier: str, n: int, seconds: float, layout: str, env: dict[str, str]) -> list[dict[str, Any]]:
+    """``layout``: one ``fingertip_node`` process per finger, or all fingers in one ``fingertip_hand``; ``env`` runs
+    this checkout's package or an older one (``tree_env``)."""
     fingers = [Finger(f"/hand/f{i}") for i in range(n)]
     hand = Hand(fingers)
     procs = []
@@ -114,9 +116,9 @@ def measure(tier: str, n: int, seconds: float, layout: str) -> list[dict[str, An
     try:
         if layout.startswith("one process"):
             command = [node_executable("fingertip_hand"), *(f.ns for f in fingers)]
-            procs.append(start_node(params, dict(os.environ), command=command))
+            procs.append(start_node(params, env, command=command))
         for f in fingers if layout == "processes" else []:
-            procs.append(start_node(params, dict(os.environ), ros_args=["-r", f"__ns:={f.ns}"]))
+            procs.append(start_node(params, env, ros_args=["-r", f"__ns:={f.ns}"]))
         end = time.monotonic() + 300.0
         while not all(f.first_seen for f in fingers):
             rclpy.spin_once(hand, timeout_sec=0.01)
@@ -160,9 +162,16 @@ def main() -> int:
     parser.add_argument("--tiers", nargs="*", default=["bundle", "surface"])
     parser.add_argument("--layouts", nargs="*", default=list(LAYOUTS), choices=LAYOUTS)
     parser.add_argument("--out", default=None, help="write the Markdown report here")
+    parser.add_argument("--before-tree", default=None,
+                        help="also measure an older package exported in this directory, each layout's before right "
+                             "before its after (git archive REV fingertip_sim | tar -x -C DIR)")
+    parser.add_argument("--before-label", default="?", help="what --before-tree holds (a commit)")
     add_domain_argument(parser)
     args = parser.parse_args()
     use_own_domain(args.domain)
+    codes = [("this tree", dict(os.environ))]
+    if args.before_tree:
+        codes.insert(0, (f"before ({args.before_label})", tree_env(args.before_tree)))
     rclpy.init()
     load = os.getloadavg()
     lines = [
@@ -179,20 +188,22 @@ def main() -> int:
         "the middleware's receive times. Goal (issue 18): each finger >= 99.9 % of its wrenches, p99 interval "
         "within 0.5 ms of the 1 ms period.",
         "",
-        "| tier | layout | finger | received | due (from stamps) | delivered | p50 interval | p99 interval "
+        "| tier | layout | code | finger | received | due (from stamps) | delivered | p50 interval | p99 interval "
         "| max interval | node overruns / steps | node step mean | node RTF | thread priority in effect "
         "| GC collections g0/g1/g2 (all pauses) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for tier in args.tiers:
         for layout in args.layouts:
-            for r in measure(tier, args.fingers, args.seconds, layout):
-                print(tier, layout, r, flush=True)
-                lines.append(
-                    f"| `{tier}` | {layout} | `{r['ns']}` | {r['received']} | {r['due']} | {100 * r['share']:.2f} % "
-                    f"| {r['p50']:.3f} ms | {r['p99']:.3f} ms | {r['max']:.2f} ms | {r['overruns']} / {r['steps']} "
-                    f"| {r['step_us']} us | {r['rtf']} | {r['priority']} | {r['gc']} ({r['gc_ms']} ms) |"
-                )
+            for code, env in codes:
+                for r in measure(tier, args.fingers, args.seconds, layout, env):
+                    print(tier, layout, code, r, flush=True)
+                    lines.append(
+                        f"| `{tier}` | {layout} | {code} | `{r['ns']}` | {r['received']} | {r['due']} "
+                        f"| {100 * r['share']:.2f} % "
+                        f"| {r['p50']:.3f} ms | {r['p99']:.3f} ms | {r['max']:.2f} ms | {r['overruns']} / {r['steps']} "
+                        f"| {r['step_us']} us | {r['rtf']} | {r['priority']} | {r['gc']} ({r['gc_ms']} ms) |"
+                    )
     rclpy.try_shutdown()
     write_report("\n".join(lines) + "\n", args.out)
     return 0

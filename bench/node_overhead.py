@@ -28,6 +28,7 @@ import argparse
 import json
 import os
 import platform
+import signal
 import statistics
 import subprocess
 import sys
@@ -50,6 +51,7 @@ from node_rate import (  # the node-rate bench's own probe
     spin_for,
     start_node,
     stop_node,
+    tree_env,
     wait_until_driven,
 )
 
@@ -57,8 +59,8 @@ from fingertip_sim.ros.step_profile import PHASES, WIDTH, StepProfile
 
 ROOT = Path(__file__).resolve().parents[1]
 # reported in this order; "overhead" = total - model
-ORDER = ("commands", "stage", "model", "health", "loadcell", "bookkeeping", "clock", "fill", "publish", "tf",
-         "cloud", "diagnostics", "total", "overhead")
+ORDER = ("commands", "stage", "model", "health", "loadcell", "bookkeeping", "clock", "fill", "cloud", "publish",
+         "tf", "diagnostics", "total", "overhead")
 LABEL = {
     "commands": "command take (6 topics) and apply",
     "stage": "stage step",
@@ -68,9 +70,9 @@ LABEL = {
     "bookkeeping": "bookkeeping (fault checks, step time)",
     "clock": "/clock (off at 1:1)",
     "fill": "message fill (wrench, ratio, phase)",
-    "publish": "publish (wrench, ratio, phase)",
-    "tf": "/tf (100 Hz) and its check",
-    "cloud": "~/contact/nodes (100 Hz) and its check",
+    "publish": "publish: the step's messages in one burst (wrench, ratio, phase; nodes at 100 Hz)",
+    "tf": "/tf and ~/joint_states (100 Hz) and their checks",
+    "cloud": "~/contact/nodes (100 Hz): its check and fill",
     "diagnostics": "/diagnostics (1 Hz) and its check",
     "total": "**step, all phases**",
     "overhead": "**outside the model step**",
@@ -206,6 +208,105 @@ def floors() -> list[tuple[str, float]]:
         node.destroy_node()
 
 
+REMOTE_SUBSCRIBER = """
+import sys, rclpy
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from geometry_msgs.msg import WrenchStamped
+rclpy.init()
+node = rclpy.create_node("fingertip_bench_remote")
+qos = QoSProfile(depth=1000, reliability=qos_profile_sensor_data.reliability)
+for i in range(int(sys.argv[1])):
+    node.create_subscription(WrenchStamped, f"/fingertip_bench_floor/remote{i}", lambda _m: None, qos)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+    pass
+"""
+
+
+def remote_floors(topics: int = 5, blocks: int = 8, per_block: int = 250) -> list[tuple[str, float]]:
+    """What a publish costs with its subscriber in another process (median [us] over ``blocks`` interleaved blocks
+    of each case): the middleware's send and the wake-up of the receiving process's thread, which is what makes a
+    publish after a pause dearer than one right behind another."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.qos import qos_profile_sensor_data
+
+    from fingertip_sim.ros.wire import WrenchStampedWire
+
+    node = rclpy.create_node("fingertip_bench_floor")
+    sub = subprocess.Popen([sys.executable, "-c", REMOTE_SUBSCRIBER, str(topics)])
+    try:
+        pubs = [node.create_publisher(WrenchStamped, f"~/remote{i}", qos_profile_sensor_data) for i in range(topics)]
+        end = time.monotonic() + 30.0
+        while any(p.get_subscription_count() == 0 for p in pubs):
+            if time.monotonic() > end or sub.poll() is not None:
+                raise SystemExit("the remote subscriber never matched")
+            time.sleep(0.05)
+        time.sleep(1.0)
+        data = WrenchStampedWire("fingertip_loadcell").pack(1, 2, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
+        clock, pub = time.perf_counter_ns, pubs[0]
+
+        def spin_until(t_ns: int) -> None:
+            while clock() < t_ns:
+                pass
+
+        def after_sleep(pause_s: float) -> float:
+            time.sleep(pause_s)
+            start = clock()
+            pub.publish(data)
+            return clock() - start
+
+        def back_to_back() -> float:
+            start = clock()
+            pub.publish(data)
+            return clock() - start
+
+        def second_of_two() -> float:
+            time.sleep(1e-3)
+            pub.publish(data)
+            start = clock()
+            pubs[1].publish(data)
+            return clock() - start
+
+        def spread() -> float:  # one topic every 100 us of other work
+            time.sleep(1e-3)
+            spent = 0
+            for p in pubs:
+                spin_until(clock() + 100_000)
+                start = clock()
+                p.publish(data)
+                spent += clock() - start
+            return spent
+
+        def burst() -> float:
+            time.sleep(1e-3)
+            start = clock()
+            for p in pubs:
+                p.publish(data)
+            spent = clock() - start
+            spin_until(clock() + 100_000 * topics)
+            return spent
+
+        cases: list[tuple[str, Any]] = [
+            ("`publish(bytes)`, back to back in a loop", back_to_back),
+            ("the same, each after a 1 ms sleep (a 1 kHz node's wrench)", lambda: after_sleep(1e-3)),
+            ("the same, each after a 10 ms sleep (a 100 Hz topic on its own)", lambda: after_sleep(1e-2)),
+            ("a second topic's publish right behind the first, every 1 ms", second_of_two),
+            (f"{topics} topics every 1 ms, 100 us of work before each (sum of the {topics})", spread),
+            (f"{topics} topics every 1 ms in one burst (sum of the {topics})", burst),
+        ]
+        samples: dict[str, list[float]] = {label: [] for label, _ in cases}
+        for _ in range(blocks):
+            for label, fn in cases:
+                n = per_block if "10 ms" not in label else per_block // 5
+                samples[label] += [fn() for _ in range(n)]
+        return [(label, statistics.median(v) * 1e-3) for label, v in samples.items()]
+    finally:
+        sub.send_signal(signal.SIGINT)
+        sub.wait(timeout=10)
+        node.destroy_node()
+
+
 def git_commit() -> str:
     try:
         return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -280,9 +381,9 @@ def report(runs: list[dict[str, Any]], before: list[dict[str, Any]] | None, meta
         "",
         "timeit, minimum of 7 repeats (hot caches, nothing else between calls); in the node each runs once per "
         "millisecond among other processes, with cold caches, and costs 2-3x these. What the node cannot go below "
-        "in Python: a publish is the middleware's send (with a subscriber in another process Fast DDS's "
-        "shared-memory transport, whose port locks make `publish` the phase most sensitive to the machine's load) "
-        "plus rclpy's conversion of a message object, which the node avoids by publishing bytes; a take is one "
+        "in Python: a publish is the middleware's send (with a subscriber in another process, the wake-up of its "
+        "receiving thread: next section) plus rclpy's conversion of a message object, which the node avoids by "
+        "publishing bytes; a take is one "
         "`take_message` per command topic with a publisher; the stage step is sim/stage.py's Python.",
         "",
         "| call | hot cost |",
@@ -290,6 +391,22 @@ def report(runs: list[dict[str, Any]], before: list[dict[str, Any]] | None, meta
         *[f"| {label} | {us:.2f} us |" for label, us in meta["floors"]],
         "",
     ]
+    if meta.get("remote_floors"):
+        lines += [
+            "## The send to a subscriber in another process",
+            "",
+            "The same `~/wrench` bytes, best effort, to a subscriber process (rclpy, spinning) on this machine: "
+            "the median of 8 interleaved blocks per case. A publish after a pause wakes the receiving process's "
+            "middleware thread (on this 2-core VM a cross-CPU wake-up), and that wake-up, not the copy, is most of "
+            "its cost; a publish right behind another finds that thread awake. So the node builds a step's messages "
+            "first and sends them in one burst (the `publish` phase above), and one wake-up per step and subscriber "
+            "process is the floor of the node's publish phase.",
+            "",
+            "| case | median |",
+            "|---|---|",
+            *[f"| {label} | {us:.1f} us |" for label, us in meta["remote_floors"]],
+            "",
+        ]
     if before:
         b = before[0].get("meta", {})
         if b.get("interleaved"):
@@ -326,13 +443,11 @@ def main() -> int:
     }
     old_env = None
     if args.before_tree:
-        tree = str(Path(args.before_tree).resolve())
-        old_env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (tree, os.environ.get("PYTHONPATH")) if p),
-                       NUMBA_CACHE_DIR=os.path.join(tree, ".numba"))
-        subprocess.run([sys.executable, "-m", "fingertip_sim.model.warmup"], env=old_env, check=True)
+        old_env = tree_env(args.before_tree)
         before = []
     rclpy.init()
     meta["floors"] = floors()
+    meta["remote_floors"] = remote_floors()
     runs = []
     for tier in args.tiers:
         if old_env is not None and before is not None:

@@ -165,6 +165,17 @@ def spin_for(node: Node, seconds: float) -> None:
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
+def tree_env(tree: str | Path) -> dict[str, str]:
+    """The environment that runs an older version of the package instead of this checkout's, for a before/after in
+    one run: ``tree`` holds it (``git archive REV fingertip_sim | tar -x -C DIR``), first on PYTHONPATH, its kernels
+    cached in DIR/.numba (compiled here, before anything is timed)."""
+    root = str(Path(tree).resolve())
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p),
+               NUMBA_CACHE_DIR=os.path.join(root, ".numba"))
+    subprocess.run([sys.executable, "-m", "fingertip_sim.model.warmup"], env=env, check=True)
+    return env
+
+
 def start_node(params: dict[str, object], env: dict[str, str], params_file: Path | None = None,
                ros_args: list[str] | None = None, command: list[str] | None = None) -> subprocess.Popen[bytes]:
     """``command`` (default: the node's executable) with ``--ros-args``, ``ros_args``, ``params_file``, ``params``."""

@@ -15,8 +15,10 @@ fingers share, and so must agree on: the thread (``thread_priority``) and the pa
 ``real_time_factor``); all three are read-only and must be equal for every finger, and ``duration`` (CI mode)
 set for every finger or none, or the process refuses to start naming them. The loop starts once every finger's
 ``~/wrench`` has a subscriber or the longest ``start_wait`` has passed, every finger's ``~/record`` answering
-meanwhile; step ``k`` carries the same stamp on every finger; each finger's ``/diagnostics`` reports the hand's
-overruns, its diagnostics and graph checks on steps of their own (``begin``'s slot). One executor, a thread per
+meanwhile; step ``k`` carries the same stamp on every finger, and every finger's messages of step ``k`` are
+sent together once all fingers have stepped (one wake-up of a subscriber for them all); each finger's
+``/diagnostics`` reports the hand's overruns, its diagnostics and graph checks on steps of their own
+(``begin``'s slot). One executor, a thread per
 finger and one more, serves the services and parameters. Each finger keeps its own model, stage, commands,
 recording, CI ``duration`` and exit status: the process ends once every finger has ended, with the first
 finger's non-zero status (namespace order), or 3 at once if the loop crashed.
@@ -186,6 +188,10 @@ class Hand:
                 except Exception as e:  # one finger's crash is the process's, as a single node's is
                     self._crash(finger, e)
                     return
+            # every finger's messages of this step in one burst: the first send wakes a subscriber's middleware
+            # thread and the others find it awake (bench/HAND.md)
+            for finger in live:
+                finger.send_deferred()
             if ended:
                 live = [f for f in live if f not in ended]
             pacer.wait()

@@ -82,7 +82,7 @@ from fingertip_sim.ros.joints import JointStatePublisher
 from fingertip_sim.ros.parameters import NodeConfig, apply_changes, declare_all
 from fingertip_sim.ros.recording_control import COMMAND_LOG_TOPIC as COMMAND_LOG_TOPIC  # re-exported
 from fingertip_sim.ros.recording_control import RecordingControl
-from fingertip_sim.ros.step_profile import StepProfile
+from fingertip_sim.ros.step_profile import PUBLISH_END, StepProfile
 from fingertip_sim.ros.wire import PointCloud2Wire, WrenchStampedWire, float32_wire, uint8_wire
 from fingertip_sim.sim.command_intake import TOPIC_KINDS, CommandIntake
 from fingertip_sim.sim.pacing import Pacer, normal_thread_priority, raise_thread_priority
@@ -189,6 +189,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._t0_wall_ns = time.time_ns()
         self._busy_ns = 0  # compute time per diagnostics window (sum and max over its steps)
         self._busy_max_ns = 0
+        self._last_busy_ns = 0
         self._gc = GcPauses()  # timed from the physics thread's start (``start``) to its end (``stop``)
         self._profile = StepProfile()  # each step's time by phase (fingertip_sim/ros/step_profile.py)
         self._start_collect_ms = 0.0
@@ -201,7 +202,9 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._check_outputs = False
 
         reliable = QoSProfile(depth=10)
-        self._wrench_wire = WrenchStampedWire(cfg.frame_id)  # ~/wrench serialised here (_publish_signals)
+        self._wrench_wire = WrenchStampedWire(cfg.frame_id)  # ~/wrench serialised here (_fill_signals)
+        self._outbox: list[tuple[Any, Any]] = []  # (publisher, bytes or message): one step's, sent together
+        self._defer_sends = False  # a hand's fingers leave the sending to the hand (attach_loop, send_deferred)
         self._wrench_pub = self.create_publisher(WrenchStamped, "~/wrench", qos_profile_sensor_data)
         self._cloud_pub = self.create_publisher(PointCloud2, "~/contact/nodes", reliable)
         self._ratio_pub = self.create_publisher(Float32, "~/contact/stick_ratio", reliable)
@@ -513,6 +516,20 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         self._thread = thread
         self._pacer = pacer
         self._own_loop = False
+        self._defer_sends = True  # the hand sends every finger's messages of a step together: send_deferred
+
+    def send_deferred(self) -> None:
+        """A hand's loop, after stepping all its fingers: send this finger's messages of its last step, their time
+        counted in that step's publish phase and step time as if sent in the step."""
+        outbox = self._outbox
+        if not outbox:
+            return
+        start = time.perf_counter_ns()
+        self._send_outbox(outbox)
+        spent = time.perf_counter_ns() - start
+        self._profile.extend_last(PUBLISH_END, spent)
+        self._busy_ns += spent
+        self._busy_max_ns = max(self._busy_max_ns, self._last_busy_ns + spent)
 
     def has_listener(self) -> bool:
         """Whether ``~/wrench`` has a subscriber (the loop's first step waits for one, up to ``start_wait``)."""
@@ -597,11 +614,24 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             self.get_logger().warning(pipe.notice, throttle_duration_sec=1.0)
 
         marks[6] = clock_ns()
+        # This step's messages are built first and sent in one burst (_send_outbox): the first send wakes a
+        # subscriber's middleware thread, and those right behind it find it awake (bench/NODE_OVERHEAD.md).
+        outbox = self._outbox
         if pipe.signals_due:
             self._publish_clock(stamp_ns)
             marks[7] = clock_ns()
-            self._publish_signals(cfg.frame_id, state, stamp_ns, sim_ns)  # marks 8 (filled)
-            marks[9] = clock_ns()
+            self._fill_signals(cfg.frame_id, state, stamp_ns, sim_ns)
+        else:
+            marks[7] = marks[6]
+        marks[8] = clock_ns()
+        if pipe.cloud_due and (self._recorder is not None or self._cloud_pub.get_subscription_count() > 0):
+            self._publish_clock(stamp_ns)
+            self._fill_cloud(state, stamp_ns, sim_ns, cfg.plate_frame_id)
+        marks[9] = clock_ns()
+        if outbox and not self._defer_sends:
+            self._send_outbox(outbox)
+        marks[10] = clock_ns()
+        if pipe.signals_due:
             rec = self._recorder
             tf_due = (self._listened["tf"] or rec is not None) and self._frames.due(sim_ns)
             joints_due = self._joints.due(sim_ns, cfg.joint_state_rate, rec is not None)  # it asks who listens
@@ -611,12 +641,6 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
                     self._frames.on_wrench_step(sim_ns, stamp_ns, stage_state, pipe.configs, rec)
                 if joints_due:
                     self._joints.publish(sim_ns, stamp_ns, cfg.joint_state_rate, stage_state, state, rec)
-            marks[10] = clock_ns()
-        else:
-            marks[7] = marks[8] = marks[9] = marks[10] = marks[6]
-        if pipe.cloud_due and (self._recorder is not None or self._cloud_pub.get_subscription_count() > 0):
-            self._publish_clock(stamp_ns)
-            self._publish_cloud(state, stamp_ns, sim_ns, cfg.plate_frame_id)
         marks[11] = clock_ns()
 
         now = time.monotonic_ns()
@@ -638,7 +662,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             return False
 
         marks[13] = now = clock_ns()
-        busy = now - marks[1]  # from the pipeline's step on, as before the profile (perf = monotonic on Linux)
+        busy = self._last_busy_ns = now - marks[1]  # from the pipeline's step on (perf = monotonic on Linux)
         self._busy_ns += busy
         self._busy_max_ns = max(self._busy_max_ns, busy)
         profile.end_step(pipe_marks)
@@ -678,7 +702,9 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             if self._listened["clock"]:
                 cast(Any, self._clock_pub).publish(self._clock_msg)
 
-    def _publish_signals(self, frame_id: str, state: ContactState, stamp_ns: int, sim_ns: int) -> None:
+    def _fill_signals(self, frame_id: str, state: ContactState, stamp_ns: int, sim_ns: int) -> None:
+        """``~/wrench``, ``~/contact/stick_ratio``, ``~/contact/phase`` into the outbox for those listened to; while
+        recording, into the recording too."""
         reading = self._pipe.reading
         assert reading is not None  # sampled by the pipeline on every output step
         values = reading.values
@@ -688,9 +714,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         # gets all of this step's messages or none.
         rec = self._recorder
         listened = self._listened
-        marks = self._profile.marks
         if rec is None and not (listened["wrench"] or listened["ratio"] or listened["phase"]):
-            marks[8] = time.perf_counter_ns()
             return  # off real time with nobody listening and nothing recording: nothing to build
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         wire = self._wrench_wire
@@ -698,24 +722,22 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             wire = self._wrench_wire = WrenchStampedWire(frame_id)
         wrench = wire.pack(sec, nanosec, *values) if all(map(math.isfinite, values)) else None
         ratio_value, phase_value = float(state.stick_ratio), int(state.phase)
-        ratio, phase = float32_wire(ratio_value), uint8_wire(phase_value)
-        if rec is not None:
-            wrench_msg = _wrench_message(frame_id, sec, nanosec, values) if wrench is not None else None
-            ratio_msg, phase_msg = Float32(data=ratio_value), UInt8(data=phase_value)
-        marks[8] = time.perf_counter_ns()
+        outbox = self._outbox
         if wrench is not None and listened["wrench"]:
-            self._wrench_pub.publish(wrench)
-        if rec is not None and wrench_msg is not None:
-            self._record_to(rec, "~/wrench", wrench_msg, sim_ns)
+            outbox.append((self._wrench_pub, wrench))
         if listened["ratio"]:
-            self._ratio_pub.publish(ratio)
+            outbox.append((self._ratio_pub, float32_wire(ratio_value)))
         if listened["phase"]:
-            self._phase_pub.publish(phase)
+            outbox.append((self._phase_pub, uint8_wire(phase_value)))
         if rec is not None:
-            self._record_to(rec, "~/contact/stick_ratio", ratio_msg, sim_ns)
-            self._record_to(rec, "~/contact/phase", phase_msg, sim_ns)
+            if wrench is not None:
+                self._record_to(rec, "~/wrench", _wrench_message(frame_id, sec, nanosec, values), sim_ns)
+            self._record_to(rec, "~/contact/stick_ratio", Float32(data=ratio_value), sim_ns)
+            self._record_to(rec, "~/contact/phase", UInt8(data=phase_value), sim_ns)
 
-    def _publish_cloud(self, state: ContactState, stamp_ns: int, sim_ns: int, frame_id: str) -> None:
+    def _fill_cloud(self, state: ContactState, stamp_ns: int, sim_ns: int, frame_id: str) -> None:
+        """``~/contact/nodes`` into the outbox (and the recording, while recording), unless its data are not
+        finite: then the node is unhealthy and the cloud is not sent."""
         pts = cloud_points(state)
         n = len(pts)
         if n and not np.isfinite(pts).all():
@@ -726,7 +748,7 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
             wire = self._cloud_wire
             if wire.frame_id != frame_id:
                 wire = self._cloud_wire = PointCloud2Wire(frame_id, CLOUD_FIELDS)
-            self._cloud_pub.publish(wire.pack(*divmod(stamp_ns, 1_000_000_000), n, pts.tobytes()))
+            self._outbox.append((self._cloud_pub, wire.pack(*divmod(stamp_ns, 1_000_000_000), n, pts.tobytes())))
             return
         msg = PointCloud2()
         msg.header.stamp = stamp_of(stamp_ns)
@@ -738,8 +760,15 @@ class FingertipNode(DiagnosticsReport, RecordingControl):
         msg.row_step = msg.point_step * n
         msg.is_dense = True
         msg.data = pts.tobytes()
-        self._cloud_pub.publish(msg)
+        self._outbox.append((self._cloud_pub, msg))
         self._record("~/contact/nodes", msg, sim_ns)
+
+    @staticmethod
+    def _send_outbox(outbox: list[tuple[Any, Any]]) -> None:
+        """Publish the step's messages back to back and empty the outbox."""
+        for pub, data in outbox:
+            pub.publish(data)
+        outbox.clear()
 
 
 def wait_for_listeners(nodes: list[FingertipNode], until_ns: int, stop: threading.Event) -> bool:

@@ -18,10 +18,11 @@ index  written
 5      after ``Pipeline.step`` returned: the loadcell sample, the cloud's schedule (``loadcell``)
 6      after the fault and notice checks (``bookkeeping``)
 7      after ``/clock`` (``clock``)
-8      after filling ``~/wrench``, ``~/contact/stick_ratio``, ``~/contact/phase`` (``fill``)
-9      after publishing (and, while recording, writing) them (``publish``)
-10     after ``/tf`` (``tf``)
-11     after ``~/contact/nodes`` (``cloud``)
+8      after filling ``~/wrench``, ``~/contact/stick_ratio``, ``~/contact/phase`` (and, while recording, writing
+       them) (``fill``)
+9      after filling ``~/contact/nodes`` when due (``cloud``)
+10     after sending the step's messages in one burst (``publish``)
+11     after ``/tf`` and ``~/joint_states`` (``tf``)
 12     after ``/diagnostics`` (``diagnostics``)
 13     at the end of the step, before the pacer's wait (``bookkeeping``: the step's time, the duration check)
 =====  ============================================================================================
@@ -45,14 +46,15 @@ PHASES: dict[str, tuple[tuple[int, int], ...]] = {
     "loadcell": ((4, 5),),
     "clock": ((6, 7),),
     "fill": ((7, 8),),
-    "publish": ((8, 9),),
-    "tf": ((9, 10),),
-    "cloud": ((10, 11),),
+    "cloud": ((8, 9),),
+    "publish": ((9, 10),),
+    "tf": ((10, 11),),
     "diagnostics": ((11, 12),),
     "bookkeeping": ((5, 6), (12, 13)),
     "total": ((0, 13),),
 }
 MODEL = list(PHASES).index("model")
+PUBLISH_END = PHASES["publish"][0][1]  # the mark that ends the publish phase
 CAPACITY = 8192  # steps kept: a diagnostics window at up to 8 kHz and 1 Hz
 
 
@@ -73,6 +75,16 @@ class StepProfile:
         base = (self.rows % self.capacity) * WIDTH
         self._ring[base : base + WIDTH] = marks
         self.rows += 1
+
+    def extend_last(self, mark: int, ns: int) -> None:
+        """The last filed step's phase that ends at ``mark`` took ``ns`` more: its later marks move by ``ns`` (a hand
+        sends its fingers' messages after all their steps)."""
+        if self.rows == 0:
+            return
+        base = ((self.rows - 1) % self.capacity) * WIDTH
+        ring = self._ring
+        for i in range(base + mark, base + WIDTH):
+            ring[i] += ns
 
     def summary(self) -> tuple[int, dict[str, tuple[float, float]]]:
         """(steps summarised, {phase: (mean, median) [us]}) over the steps since the last call (at most the last

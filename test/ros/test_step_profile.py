@@ -46,3 +46,19 @@ def test_windows_are_consecutive_and_the_ring_keeps_the_last_steps() -> None:
     n, phases = profile.summary()
     assert n == 4
     assert phases["stage"] == (0.002, 0.002)
+
+
+def test_a_deferred_send_lengthens_the_last_steps_publish_phase_only() -> None:
+    """A hand sends a finger's messages after all fingers' steps: ``extend_last`` books that time to the finger's
+    last step, in its publish phase and its total, and leaves earlier steps as they were."""
+    from fingertip_sim.ros.step_profile import PUBLISH_END
+
+    profile = StepProfile(capacity=4)
+    for i in range(2):
+        _step(profile, 1_000_000 * i, [1000] * (WIDTH - 1))
+    profile.extend_last(PUBLISH_END, 5000)
+    _, phases = profile.summary()
+    assert phases["publish"] == (3.5, 3.5)  # 1 us, then 1 + 5 us
+    assert phases["tf"] == (1.0, 1.0)
+    assert phases["total"][0] == (13.0 + 18.0) / 2
+    assert StepProfile().extend_last(PUBLISH_END, 5000) is None  # nothing filed yet: nothing to extend
