@@ -18,10 +18,10 @@ set for every finger or none, or the process refuses to start naming them. The l
 meanwhile; step ``k`` carries the same stamp on every finger, and every finger's messages of step ``k`` are
 sent together once all fingers have stepped (one wake-up of a subscriber for them all); each finger's
 ``/diagnostics`` reports the hand's overruns, its diagnostics and graph checks on steps of their own
-(``begin``'s slot). One executor, a thread per
-finger and one more, serves the services and parameters. Each finger keeps its own model, stage, commands,
-recording, CI ``duration`` and exit status: the process ends once every finger has ended, with the first
-finger's non-zero status (namespace order), or 3 at once if the loop crashed.
+(``begin``'s slot). One executor, a thread per finger and one more, serves the services and parameters. Each
+finger keeps its own model, stage, commands, recording, CI ``duration`` and exit status: the process ends once
+every finger has ended, with the first finger's non-zero status (namespace order), or 3 at once if the loop
+crashed.
 """
 
 from __future__ import annotations
@@ -189,7 +189,7 @@ class Hand:
                     self._crash(finger, e)
                     return
             # every finger's messages of this step in one burst: the first send wakes a subscriber's middleware
-            # thread and the others find it awake (bench/HAND.md)
+            # thread and the others find it awake (bench/NODE_OVERHEAD.md, the send to another process)
             for finger in live:
                 finger.send_deferred()
             if ended:
