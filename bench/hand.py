@@ -166,6 +166,8 @@ def main() -> int:
                         help="also measure an older package exported in this directory, each layout's before right "
                              "before its after (git archive REV fingertip_sim | tar -x -C DIR)")
     parser.add_argument("--before-label", default="?", help="what --before-tree holds (a commit)")
+    parser.add_argument("--before-tiers", nargs="*", default=None,
+                        help="the tiers whose before --before-tree measures (default: every tier)")
     add_domain_argument(parser)
     args = parser.parse_args()
     use_own_domain(args.domain)
@@ -196,6 +198,8 @@ def main() -> int:
     for tier in args.tiers:
         for layout in args.layouts:
             for code, env in codes:
+                if code != codes[-1][0] and args.before_tiers is not None and tier not in args.before_tiers:
+                    continue  # a before only for the tiers asked for
                 for r in measure(tier, args.fingers, args.seconds, layout, env):
                     print(tier, layout, code, r, flush=True)
                     lines.append(
@@ -205,6 +209,9 @@ def main() -> int:
                         f"| {r['step_us']} us | {r['rtf']} | {r['priority']} | {r['gc']} ({r['gc_ms']} ms) |"
                     )
     rclpy.try_shutdown()
+    if args.before_tree:
+        lines += ["", f"before ({args.before_label}): that commit's package exported beside (`--before-tree`), "
+                  "each layout's before measured right before its after in this run: the same machine state."]
     write_report("\n".join(lines) + "\n", args.out)
     return 0
 
