@@ -16,6 +16,7 @@ from fingertip_sim.model.fingertip import Fingertip
 from fingertip_sim.model.state import Phase, StageInput, pack_state
 from fingertip_sim.model.tiers import surface as sf
 from fingertip_sim.model.tiers.surface import SurfaceSolver, nonsmooth_gs
+from fingertip_sim.model.tiers.surface.off_product import off_product
 from fingertip_sim.model.timeseries import press_slide_profile, stage_array
 
 D = 1e-3
@@ -230,7 +231,8 @@ def test_a_mesh_wider_than_the_rows_is_refused_by_name() -> None:
 
 
 def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
-    """The sweep's residual (the later neighbours' updates, scattered) equals A v - b - dt f in full after it."""
+    """The sweep's residual (the later neighbours' updates, scattered) equals A v - b - dt f in full after it, and the
+    product A_off v it carries stays the product in full."""
     solver, n = slid(0.6e-3)
     dt = 1e-3
     st, w = solver._state, solver._work
@@ -243,11 +245,16 @@ def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
         solver._ncol, solver._ofd[0], solver._dg[0], solver._eig, solver._cmap, solver._b[: 2 * n], w[sf.W_FK, :n],
         w[sf.W_VISC, :n], w[sf.W_KC, :n], st[sf.S_E0, :n], st[sf.S_DROOT, :n],
     )  # fmt: skip
-    it = sf.Iterate(v, w[sf.W_LIMIT, :n], st[sf.S_FRIC, :n], solver._stuck[:n], np.zeros((n, 2)), rho)
+    offv = np.full((n, 2), np.nan)
+    off_product(solver._ncol, solver._ofd[0], v, offv)  # the sweep's entry condition: A_off v
+    it = sf.Iterate(v, w[sf.W_LIMIT, :n], st[sf.S_FRIC, :n], solver._stuck[:n], offv, rho)
     nonsmooth_gs._sweep(problem, dt, False, it)
-    full = (system_matrix(solver, n) @ v.ravel() - solver._b[: 2 * n]).reshape(n, 2) - dt * st[sf.S_FRIC, :n]
+    a = system_matrix(solver, n)
+    full = (a @ v.ravel() - solver._b[: 2 * n]).reshape(n, 2) - dt * st[sf.S_FRIC, :n]
     scale = float(np.abs(solver._b[: 2 * n]).max())
     np.testing.assert_allclose(rho, full, rtol=0.0, atol=1e-9 * scale)
+    diag = sp.block_diag([solver._dg[0][i].reshape(2, 2) for i in range(n)], format="csr")
+    np.testing.assert_allclose(offv.ravel(), (a - diag) @ v.ravel(), rtol=0.0, atol=1e-9 * scale)
     assert float(np.abs(rho).max()) > 1e-6 * scale  # the sweep did leave a residual to find
 
 

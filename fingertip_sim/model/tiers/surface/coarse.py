@@ -10,6 +10,7 @@ from numba import njit
 
 from fingertip_sim.model.state import FloatArray
 from fingertip_sim.model.tiers.surface.layout import WIDTH, IntArray, Iterate, Levels, Problem
+from fingertip_sim.model.tiers.surface.off_product import scatter_change
 
 
 class CoarseLevels:
@@ -352,13 +353,18 @@ def coarse_correct(
             ux = vx + alpha * ex
             uy = vy + alpha * ey
             fric += w * sp * (math.sqrt(ux * ux + uy * uy) - sp)
+    oaf = oa.reshape(oa.shape[0] * WIDTH * 4)
+    offf = it.offv.reshape(2 * n)
     for _ in range(4):
         if alpha * lin + 0.5 * alpha * alpha * quad + fric < 0.0:
             for i in range(n):
                 if not stuck[i]:
                     a = agg[i]
-                    v[i, 0] += alpha * x[a, 0]
-                    v[i, 1] += alpha * x[a, 1]
+                    dx = alpha * x[a, 0]
+                    dy = alpha * x[a, 1]
+                    v[i, 0] += dx
+                    v[i, 1] += dy
+                    scatter_change(i, dx, dy, ncol, oaf, offf)  # A_off v stays the iterate's
             return
         alpha *= 0.5
         fric = 0.0

@@ -51,6 +51,7 @@ from fingertip_sim.model.tiers.surface.nonsmooth_gs import (
     Options,
     gauss_seidel,
 )
+from fingertip_sim.model.tiers.surface.off_product import off_product, scatter_change
 from fingertip_sim.model.tissue import energy_integral
 
 _MIN_CAPACITY = 0.01  # the tolerance's force scale is at least this fraction of the normal load
@@ -76,6 +77,7 @@ def _prepare(
     damped: bool,
     translated: bool,
     same_load: bool,
+    keep_off: bool,
     # Model:
     settings: Settings,
     system: ContactSystem,
@@ -94,7 +96,8 @@ def _prepare(
     K (p^n - r^{n+1}) = ``ku`` - k_t dr (the membrane's K annihilates translations). Leaves
     K (p^n - r^{n+1}) in ``ku``. ``same_load``: same contact set and depth as the last step, so its normal
     forces and limits (in ``work``), ``carry``'s capacity and normal energy still hold (a slide at constant depth
-    recomputes none of them; the rubber law's are a power per node).
+    recomputes none of them; the rubber law's are a power per node). ``keep_off``: the carried ``offv`` is A_off v
+    of the last step's velocities (same system), and is kept so through the warm start's changes.
     """
     depth = pose.depth
     sx = pose.x
@@ -112,6 +115,9 @@ def _prepare(
     stuck = data.stuck
     ku = data.ku
     b = data.b
+    ncol = system.ncol
+    oaf = system.off_diagonal[0].reshape(system.off_diagonal.shape[1] * WIDTH * 4)
+    offf = state.offv.reshape(2 * state.offv.shape[0])
     rubber = fparams[P_LAW] == RUBBER
     if not same_load:
         normal_energy = 0.0
@@ -162,6 +168,8 @@ def _prepare(
             state.e0[i, 0] = state.p[i, 0] - state.anchor[i, 0]
             state.e0[i, 1] = state.p[i, 1] - state.anchor[i, 1]
         elif stuck[i]:
+            if keep_off and (state.v[i, 0] != 0.0 or state.v[i, 1] != 0.0):
+                scatter_change(i, -state.v[i, 0], -state.v[i, 1], ncol, oaf, offf)
             state.v[i, 0] = 0.0
             state.v[i, 1] = 0.0
         vx = state.v[i, 0]
@@ -172,6 +180,8 @@ def _prepare(
             # the warm start of a node sliding against its root's motion (the stage reversed) is rest: it
             # sticks before it slides back (from its old velocity a reversal step of the bench scene took
             # ~100 sweeps)
+            if keep_off:
+                scatter_change(i, -vx, -vy, ncol, oaf, offf)
             state.v[i, 0] = 0.0
             state.v[i, 1] = 0.0
         if translated:
@@ -250,7 +260,7 @@ def _finish(
 
     Energy: normal springs 1/2 f_n^2 / k_n (``normal_energy``, ``_prepare``'s), cantilevers and membrane
     1/2 u^T K u with u = p - r, and the rubber contact springs 1/2 k_c |p - anchor|^2. Updates ``ku`` to
-    K u^{n+1} for the next step: its off-diagonal part K_off v is the solve's A_off v (``offv`` + ``rho``)
+    K u^{n+1} for the next step: its off-diagonal part K_off v is the solve's A_off v (``offv``)
     times ``k_scale`` = 1 / (dt beta + dt^2), A_off = dt C_off + dt^2 K_off with C = beta K (the viscous Lame
     constants are the elastic ones times beta); ``k_scale`` = 0 (the solve was capped, or C is not proportional
     to K) takes the product with K.
@@ -336,8 +346,8 @@ def _finish(
         kx = ku[2 * i] + node.kt[i] * vx + kd[i, 0] * vx + kd[i, 1] * vy
         ky = ku[2 * i + 1] + node.kt[i] * vy + kd[i, 2] * vx + kd[i, 3] * vy
         if k_scale > 0.0:
-            kx += off_scale * (state.offv[i, 0] + state.rho[i, 0])
-            ky += off_scale * (state.offv[i, 1] + state.rho[i, 1])
+            kx += off_scale * state.offv[i, 0]
+            ky += off_scale * state.offv[i, 1]
         else:
             for j in range(WIDTH):
                 c = ncol[i, j]
@@ -479,8 +489,10 @@ def advance(
         same = n_prev == n and n_state == n and theta == c.theta and fresh % 1024 != 0 and not turned
         same_load = n_state == n and depth == c.depth
         capacity, normal_energy = _prepare(
-            n, n_prev, pose, damped and not same, same, same_load, settings, system, data, carry
+            n, n_prev, pose, damped and not same, same, same_load, same, settings, system, data, carry
         )  # fmt: skip
+        if not same:  # the solve's A_off v from the blocks (else carried from the last step: ``_prepare``)
+            off_product(problem.ncol, problem.a_off, it.v, it.offv)
         c.depth = depth
         c.capacity = capacity
         c.normal_energy = normal_energy

@@ -11,6 +11,7 @@ from numba import njit
 from fingertip_sim.model.state import FloatArray
 from fingertip_sim.model.tiers.surface.coarse import coarse_correct
 from fingertip_sim.model.tiers.surface.layout import WIDTH, Iterate, Levels, Problem
+from fingertip_sim.model.tiers.surface.off_product import scatter_change
 
 # A sweep that moved the nodes by less than this many tolerances is followed by a plain sweep, not a coarse
 # correction: a correction there costs more than it saves (sweeps over the bench scene: 1x 3520, 3x 3479, 6x 4085).
@@ -102,10 +103,11 @@ def _sweep(
 ) -> float:
     """One forward sweep of exact 2x2 block updates over the first n = len(v) nodes; returns
     sum_i |A_ii dv_i| (impulse units). ``oa``: A's off-diagonal blocks in the fixed-width rows of ``ncol``;
-    ``diag``: its diagonal blocks (xx, xy, yx, yy). ``offv`` gets each node's sum_j A_ij v_j as its update saw
-    it, ``rho`` the residual the sweep leaves, rho = A v - b - dt f: each node's update is exact with its
-    neighbours as they were, so what is left is sum_{j > i} A_ij dv_j, the later updates of its neighbours,
-    scattered as they happen (A_ij = A_ji^T). offv + rho is A_off v at the sweep's end."""
+    ``diag``: its diagonal blocks (xx, xy, yx, yy). ``offv`` is A_off v on entry and kept so (each update adds
+    A_ci dv_i to its neighbours' rows, A_ci = A_ic^T), so a node that stays at rest reads its neighbours' sum without
+    a product. ``rho`` gets the residual the sweep leaves, rho = A v - b - dt f: each node's update is exact with
+    its neighbours as they were, so what is left is sum_{j > i} A_ij dv_j, the later updates of its neighbours
+    (rho_i is cleared at node i's update and takes every update scattered after it)."""
     ncol = problem.ncol
     oa = problem.a_off
     diag = problem.a_diag
@@ -124,32 +126,15 @@ def _sweep(
     n = v.shape[0]
     # flat views: a neighbour's entries at constant offsets from its index (the 2-d ones multiply by a run-time
     # stride and spill the eight column offsets to the stack)
-    vf = v.reshape(2 * n)
+    of = offv.reshape(2 * n)
     rf = rho.reshape(2 * n)
     oaf = oa.reshape(oa.shape[0] * WIDTH * 4)
     change = 0.0
-    moving = 0  # nodes with v != 0: while there are none (a contact that sticks), t_i = b_i
     for i in range(n):
+        sx = offv[i, 0]
+        sy = offv[i, 1]
         rho[i, 0] = 0.0
         rho[i, 1] = 0.0
-        if v[i, 0] != 0.0 or v[i, 1] != 0.0:
-            moving += 1
-    for i in range(n):
-        sx = 0.0
-        sy = 0.0
-        if moving > 0:
-            row = 4 * WIDTH * i
-            for j in range(WIDTH):
-                c = ncol[i, j]
-                if c == i:
-                    break  # the padding
-                ux = vf[2 * c]
-                uy = vf[2 * c + 1]
-                o = row + 4 * j
-                sx += oaf[o] * ux + oaf[o + 1] * uy
-                sy += oaf[o + 2] * ux + oaf[o + 3] * uy
-        offv[i, 0] = sx
-        offv[i, 1] = sy
         tx = b[2 * i] - sx
         ty = b[2 * i + 1] - sy
         dxx = diag[i, 0]
@@ -216,8 +201,6 @@ def _sweep(
             if st:
                 fx = -tx / dt
                 fy = -ty / dt
-        if (ox != 0.0 or oy != 0.0) != (nx != 0.0 or ny != 0.0):
-            moving += 1 if ox == 0.0 and oy == 0.0 else -1
         ddx = nx - ox
         ddy = ny - oy
         if ddx != 0.0 or ddy != 0.0:
@@ -227,10 +210,15 @@ def _sweep(
             row = 4 * WIDTH * i
             for j in range(WIDTH):
                 c = ncol[i, j]
-                if c < i:  # (padding has c == i)
-                    o = row + 4 * j
-                    rf[2 * c] += oaf[o] * ddx + oaf[o + 2] * ddy
-                    rf[2 * c + 1] += oaf[o + 1] * ddx + oaf[o + 3] * ddy
+                if c == i:
+                    break  # the padding
+                o = row + 4 * j
+                px = oaf[o] * ddx + oaf[o + 2] * ddy
+                py = oaf[o + 1] * ddx + oaf[o + 3] * ddy
+                of[2 * c] += px
+                of[2 * c + 1] += py
+                rf[2 * c] += px  # (a later node clears its own)
+                rf[2 * c + 1] += py
         friction[i, 0] = fx
         friction[i, 1] = fy
         stuck[i] = st
@@ -294,7 +282,8 @@ def gauss_seidel(
 ) -> tuple[int, int]:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped) and
     the coarse corrections.
-    Unless capped, ``it.v`` is the last sweep's result and ``it.offv`` + ``it.rho`` is A_off v (``_sweep``).
+    ``it.offv`` is A_off v on entry and on return (``_sweep``); unless capped, ``it.v`` is the last sweep's result and
+    ``it.rho`` the residual it leaves.
 
     Minimises the step's convex potential 1/2 v^T A v - b^T v + sum_i phi_i(v_i): phi_i = dt (w_i |v_i|
     + c_i / 2 |v_i|^2) for Coulomb (w_i = ``limit``: static for a node that stuck last step until it breaks
@@ -327,6 +316,9 @@ def gauss_seidel(
     coarse_min = options.coarse_min
     m = hist_f.shape[0] - 1
     n = v.shape[0]
+    ncol = problem.ncol
+    oaf = problem.a_off.reshape(problem.a_off.shape[0] * WIDTH * 4)
+    offf = it.offv.reshape(2 * n)
     # Anderson works on the nodes that have moved in this solve (a Coulomb node that stays stuck keeps v = 0
     # in every iterate, so its history is zero): their dofs, packed in the order they started to move.
     act = np.empty(n, dtype=np.int64)
@@ -392,12 +384,15 @@ def gauss_seidel(
             has_prev = False
             if was_extrapolated:
                 for i in range(n):
-                    if not moved[i]:
+                    if not moved[i] and (v[i, 0] != 0.0 or v[i, 1] != 0.0):
+                        scatter_change(i, -v[i, 0], -v[i, 1], ncol, oaf, offf)
                         v[i, 0] = 0.0
                         v[i, 1] = 0.0
                 for q in range(na):
-                    v[act[q], 0] = g_prev[2 * q]
-                    v[act[q], 1] = g_prev[2 * q + 1]
+                    i = act[q]
+                    scatter_change(i, g_prev[2 * q] - v[i, 0], g_prev[2 * q + 1] - v[i, 1], ncol, oaf, offf)
+                    v[i, 0] = g_prev[2 * q]
+                    v[i, 1] = g_prev[2 * q + 1]
                 continue
         best = min(best, change)
         if not has_prev:
@@ -459,12 +454,14 @@ def gauss_seidel(
             gamma[a] = acc / chol[a, a]
         for q in range(na):
             i = act[q]
-            for c in range(2):
-                k = 2 * q + c
-                acc = 0.0
-                for a in range(mk):
-                    acc += gamma[a] * hist_g[a, k]
-                v[i, c] -= acc
+            dx = 0.0
+            dy = 0.0
+            for a in range(mk):
+                dx -= gamma[a] * hist_g[a, 2 * q]
+                dy -= gamma[a] * hist_g[a, 2 * q + 1]
+            v[i, 0] += dx
+            v[i, 1] += dy
+            scatter_change(i, dx, dy, ncol, oaf, offf)
         extrapolated = True
     return max_sweeps + 1, corrections
 

@@ -379,6 +379,8 @@ class SurfaceSolver(ActiveSetReference):
             # the cached level-1 blocks were summed from the last system's blocks: start again from no free node
             clear_coarse_cache(n, levels)
             self._sys_key = (n, dt)
+            # the carried K (p - r) and A_off v (``kernel.advance``) are recomputed from the new blocks
+            self._carry["theta"] = math.nan
             settings = Settings(
                 dt=dt, surface_tolerance=float(self.tolerance), surface_max_sweeps=int(self.max_sweeps),
                 tissue_exponent=float(self.tissue_exponent), rubber=bool(self.rubber), damped=bool(self._damped),
