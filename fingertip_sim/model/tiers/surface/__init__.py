@@ -50,6 +50,7 @@ The package, one module per stage:
   per-orientation systems;
 - ``coarse``: the lattice's coarse levels and the coarse correction;
 - ``nonsmooth_gs``: the nonsmooth block Gauss-Seidel solve (``gauss_seidel``);
+- ``off_product``: the solve's running product A_off v, carried through its sweeps and from step to step;
 - ``active_set``: the exact reference solve;
 - ``kernel``: the step kernel (``advance``) around the solve;
 - ``solver``: ``SurfaceSolver``, registered as the ``surface`` tier.
