@@ -231,8 +231,8 @@ def test_a_mesh_wider_than_the_rows_is_refused_by_name() -> None:
 
 
 def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
-    """The sweep's residual (the later neighbours' updates, scattered) equals A v - b - dt f in full after it, and the
-    product A_off v it carries stays the product in full."""
+    """The sweep's residual (its later neighbours' updates: A_off v less each update's view of it) equals
+    A v - b - dt f in full after it, and the product A_off v it carries stays the product in full."""
     solver, n = slid(0.6e-3)
     dt = 1e-3
     st, w = solver._state, solver._work
@@ -249,6 +249,7 @@ def test_the_residual_after_a_sweep_is_the_momentum_balance_left() -> None:
     off_product(solver._ncol, solver._ofd[0], v, offv)  # the sweep's entry condition: A_off v
     it = sf.Iterate(v, w[sf.W_LIMIT, :n], st[sf.S_FRIC, :n], solver._stuck[:n], offv, rho)
     nonsmooth_gs._sweep(problem, dt, False, it)
+    nonsmooth_gs._residual(it)
     a = system_matrix(solver, n)
     full = (a @ v.ravel() - solver._b[: 2 * n]).reshape(n, 2) - dt * st[sf.S_FRIC, :n]
     scale = float(np.abs(solver._b[: 2 * n]).max())

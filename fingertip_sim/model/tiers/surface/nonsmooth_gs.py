@@ -105,9 +105,9 @@ def _sweep(
     sum_i |A_ii dv_i| (impulse units). ``oa``: A's off-diagonal blocks in the fixed-width rows of ``ncol``;
     ``diag``: its diagonal blocks (xx, xy, yx, yy). ``offv`` is A_off v on entry and kept so (each update adds
     A_ci dv_i to its neighbours' rows, A_ci = A_ic^T), so a node that stays at rest reads its neighbours' sum without
-    a product. ``rho`` gets the residual the sweep leaves, rho = A v - b - dt f: each node's update is exact with
-    its neighbours as they were, so what is left is sum_{j > i} A_ij dv_j, the later updates of its neighbours
-    (rho_i is cleared at node i's update and takes every update scattered after it)."""
+    a product. ``rho`` gets each node's sum_j A_ij v_j as its update saw it: each update is exact with its
+    neighbours as they were, so the residual the sweep leaves, A v - b - dt f, is ``offv`` - ``rho``
+    (``_residual``), sum_{j > i} A_ij dv_j, the later updates of its neighbours."""
     ncol = problem.ncol
     oa = problem.a_off
     diag = problem.a_diag
@@ -127,14 +127,13 @@ def _sweep(
     # flat views: a neighbour's entries at constant offsets from its index (the 2-d ones multiply by a run-time
     # stride and spill the eight column offsets to the stack)
     of = offv.reshape(2 * n)
-    rf = rho.reshape(2 * n)
     oaf = oa.reshape(oa.shape[0] * WIDTH * 4)
     change = 0.0
     for i in range(n):
         sx = offv[i, 0]
         sy = offv[i, 1]
-        rho[i, 0] = 0.0
-        rho[i, 1] = 0.0
+        rho[i, 0] = sx
+        rho[i, 1] = sy
         tx = b[2 * i] - sx
         ty = b[2 * i + 1] - sy
         dxx = diag[i, 0]
@@ -213,16 +212,23 @@ def _sweep(
                 if c == i:
                     break  # the padding
                 o = row + 4 * j
-                px = oaf[o] * ddx + oaf[o + 2] * ddy
-                py = oaf[o + 1] * ddx + oaf[o + 3] * ddy
-                of[2 * c] += px
-                of[2 * c + 1] += py
-                rf[2 * c] += px  # (a later node clears its own)
-                rf[2 * c + 1] += py
+                of[2 * c] += oaf[o] * ddx + oaf[o + 2] * ddy
+                of[2 * c + 1] += oaf[o + 1] * ddx + oaf[o + 3] * ddy
         friction[i, 0] = fx
         friction[i, 1] = fy
         stuck[i] = st
     return change
+
+
+@njit(cache=True, nogil=True)
+def _residual(it: Iterate) -> None:
+    """``rho`` as ``_sweep`` leaves it (each node's A_off v as its update saw it) into the sweep's residual,
+    ``offv`` - ``rho``: only for the sweeps whose residual is read."""
+    rho = it.rho
+    offv = it.offv
+    for i in range(rho.shape[0]):
+        rho[i, 0] = offv[i, 0] - rho[i, 0]
+        rho[i, 1] = offv[i, 1] - rho[i, 1]
 
 
 @njit(cache=True, nogil=True)
@@ -348,13 +354,17 @@ def gauss_seidel(
             x[2 * q + 1] = v[act[q], 1]
         change = _sweep(problem, dt, rubber, it)
         if change == 0.0:
+            _residual(it)
             return sweep + 1, corrections
-        if change <= tol and _dissipates(problem, dt, rubber, allowance, it):
-            return sweep + 1, corrections
+        if change <= tol:
+            _residual(it)
+            if _dissipates(problem, dt, rubber, allowance, it):
+                return sweep + 1, corrections
         was_extrapolated = extrapolated
         extrapolated = False
         corrected = coarse and change > tol and (change > coarse_min * tol or sweep >= _COARSE_ALWAYS_AFTER)
         if corrected:
+            _residual(it)  # the gradient (change > tol: not yet converted above)
             coarse_correct(problem, dt, it, levels)
             corrections += 1
         if corrected != was_corrected and sweep > 0:
