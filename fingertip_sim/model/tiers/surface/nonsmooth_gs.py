@@ -241,11 +241,11 @@ def _dissipates(
     # Data in:
     it: Iterate,
 ) -> bool:
-    """Whether the work of the residual ``rho`` a sweep leaves (``_sweep``) is at most half the step's
-    dissipation plus ``_GHOST_WORK`` of the stage's work through the friction and ``allowance`` (round-off: a
-    fraction ``GHOST_ENERGY`` of the normal springs' energy, for a contact that neither dissipates nor takes
-    work through its friction, as a frictionless one), so that a step stopped at the tolerance still never
-    creates energy.
+    """Whether the work of the residual a sweep leaves (``_sweep``; formed in ``rho`` here, as by ``_residual``) is
+    at most half the step's dissipation plus ``_GHOST_WORK`` of the stage's work through the friction and
+    ``allowance`` (round-off: a fraction ``GHOST_ENERGY`` of the normal springs' energy, for a contact that neither
+    dissipates nor takes work through its friction, as a frictionless one), so that a step stopped at the tolerance
+    still never creates energy.
 
     The residual is a force the outputs do not show: it moves with the free end (v_i) and is missing from the
     force the stage feels (its root moved by ``root_step``), so its work over the step is
@@ -254,6 +254,7 @@ def _dissipates(
     part of the sticking rubber nodes (whose contact springs store energy, not dissipate it).
     """
     rho = it.rho
+    offv = it.offv
     v = it.v
     friction = it.friction
     stuck = it.stuck
@@ -266,7 +267,11 @@ def _dissipates(
     for i in range(v.shape[0]):
         vx = v[i, 0]
         vy = v[i, 1]
-        ghost += (vx - root_step[i, 0] * inv_dt) * rho[i, 0] + (vy - root_step[i, 1] * inv_dt) * rho[i, 1]
+        rx = offv[i, 0] - rho[i, 0]
+        ry = offv[i, 1] - rho[i, 1]
+        rho[i, 0] = rx
+        rho[i, 1] = ry
+        ghost += (vx - root_step[i, 0] * inv_dt) * rx + (vy - root_step[i, 1] * inv_dt) * ry
         stage += abs(friction[i, 0] * root_step[i, 0] + friction[i, 1] * root_step[i, 1])
         if not stuck[i]:
             loss -= friction[i, 0] * vx + friction[i, 1] * vy
@@ -288,8 +293,8 @@ def gauss_seidel(
 ) -> tuple[int, int]:
     """Nonsmooth block Gauss-Seidel with Anderson acceleration; returns the sweeps (max_sweeps + 1 if capped) and
     the coarse corrections.
-    ``it.offv`` is A_off v on entry and on return (``_sweep``); unless capped, ``it.v`` is the last sweep's result and
-    ``it.rho`` the residual it leaves.
+    ``it.offv`` is A_off v on entry and on return (``_sweep``); unless capped, ``it.v`` is the last sweep's result and,
+    if that sweep moved a node, ``it.rho`` the residual it leaves.
 
     Minimises the step's convex potential 1/2 v^T A v - b^T v + sum_i phi_i(v_i): phi_i = dt (w_i |v_i|
     + c_i / 2 |v_i|^2) for Coulomb (w_i = ``limit``: static for a node that stuck last step until it breaks
@@ -353,18 +358,15 @@ def gauss_seidel(
             x[2 * q] = v[act[q], 0]
             x[2 * q + 1] = v[act[q], 1]
         change = _sweep(problem, dt, rubber, it)
-        if change == 0.0:
-            _residual(it)
+        if change == 0.0:  # (no node moved: the residual is zero, unread)
             return sweep + 1, corrections
-        if change <= tol:
-            _residual(it)
-            if _dissipates(problem, dt, rubber, allowance, it):
-                return sweep + 1, corrections
+        if change <= tol and _dissipates(problem, dt, rubber, allowance, it):
+            return sweep + 1, corrections
         was_extrapolated = extrapolated
         extrapolated = False
         corrected = coarse and change > tol and (change > coarse_min * tol or sweep >= _COARSE_ALWAYS_AFTER)
         if corrected:
-            _residual(it)  # the gradient (change > tol: not yet converted above)
+            _residual(it)  # its gradient (change > tol: ``_dissipates`` has not formed it)
             coarse_correct(problem, dt, it, levels)
             corrections += 1
         if corrected != was_corrected and sweep > 0:
