@@ -210,6 +210,7 @@ def floors() -> list[tuple[str, float]]:
 
 REMOTE_SUBSCRIBER = """
 import sys, rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from geometry_msgs.msg import WrenchStamped
 rclpy.init()
@@ -219,7 +220,7 @@ for i in range(int(sys.argv[1])):
     node.create_subscription(WrenchStamped, f"/fingertip_bench_floor/remote{i}", lambda _m: None, qos)
 try:
     rclpy.spin(node)
-except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+except (KeyboardInterrupt, ExternalShutdownException):
     pass
 """
 
