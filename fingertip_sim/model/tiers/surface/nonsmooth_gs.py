@@ -206,14 +206,7 @@ def _sweep(
             change += math.sqrt((dxx * ddx + dxy * ddy) ** 2 + (dxy * ddx + dyy * ddy) ** 2)
             v[i, 0] = nx
             v[i, 1] = ny
-            row = 4 * WIDTH * i
-            for j in range(WIDTH):
-                c = ncol[i, j]
-                if c == i:
-                    break  # the padding
-                o = row + 4 * j
-                of[2 * c] += oaf[o] * ddx + oaf[o + 2] * ddy
-                of[2 * c + 1] += oaf[o + 1] * ddx + oaf[o + 3] * ddy
+            scatter_change(i, ddx, ddy, ncol, oaf, of)
         friction[i, 0] = fx
         friction[i, 1] = fy
         stuck[i] = st

@@ -34,8 +34,8 @@ def off_product(ncol: NodeIndex, a_off: FloatArray, v: FloatArray, offv: FloatAr
 
 @njit(cache=True, nogil=True, inline="always")
 def scatter_change(i: int, dx: float, dy: float, ncol: NodeIndex, oaf: FloatArray, offf: FloatArray) -> None:
-    """Node i's velocity changed by (dx, dy) outside a sweep: add A_ci (dx, dy) = A_ic^T (dx, dy) to each
-    neighbour c's entries of the flat ``offf`` (A_off v; ``oaf`` the flat off-diagonal blocks)."""
+    """Node i's velocity changed by (dx, dy), in a sweep or outside one: add A_ci (dx, dy) = A_ic^T (dx, dy) to
+    each neighbour c's entries of the flat ``offf`` (A_off v; ``oaf`` the flat off-diagonal blocks)."""
     row = 4 * WIDTH * i
     for j in range(WIDTH):
         c = ncol[i, j]
